@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.16)
+project(Point_set_super_resolution VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+option(PSR_BUILD_TESTS "Build the test suite" ON)
+option(PSR_BUILD_BENCHMARK "Build the benchmark" ON)
+option(PSR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(CGAL 5.5 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+include(CGAL_Eigen3_support)
+find_package(OpenMP REQUIRED)
+
+if(PSR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# The package: one public header and its internal headers.
+add_library(Point_set_super_resolution INTERFACE)
+add_library(CGAL::Point_set_super_resolution ALIAS Point_set_super_resolution)
+target_include_directories(Point_set_super_resolution INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(Point_set_super_resolution INTERFACE CGAL::CGAL CGAL::Eigen3_support OpenMP::OpenMP_CXX)
+
+# Support library shared by the tool, the benchmark and the tests: the pipeline instantiated once,
+# file I/O, ground-truth shapes and the evaluation protocol.
+add_library(psr_support STATIC
+  src/lib/psr/qsr.cpp
+  src/lib/psr/io.cpp
+  src/lib/psr/shapes.cpp
+  src/lib/psr/evaluation.cpp)
+target_include_directories(psr_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src/lib)
+target_link_libraries(psr_support PUBLIC Point_set_super_resolution)
+target_compile_options(psr_support PRIVATE -Wall -Wextra)
+
+add_executable(super_resolve src/super_resolve.cpp)
+target_link_libraries(super_resolve PRIVATE psr_support)
+
+add_executable(super_resolve_example examples/Point_set_super_resolution/super_resolve_example.cpp)
+target_link_libraries(super_resolve_example PRIVATE Point_set_super_resolution)
+
+add_executable(generate_shape src/generate_shape.cpp)
+target_link_libraries(generate_shape PRIVATE psr_support)
+
+if(PSR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+if(PSR_BUILD_BENCHMARK)
+  add_executable(super_resolution_benchmark benchmark/super_resolution_benchmark.cpp)
+  target_link_libraries(super_resolution_benchmark PRIVATE psr_support)
+endif()

@@ -1,0 +1,161 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Stage 2: patches and their low-resolution height-field descriptors (paper section 4).
+
+#ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_DESCRIPTOR_H
+#define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_DESCRIPTOR_H
+
+#include <CGAL/Point_set_super_resolution/internal/Height_field.h>
+#include <CGAL/Point_set_super_resolution/internal/Parallel.h>
+#include <CGAL/Point_set_super_resolution/internal/Point_index.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+/// \cond SKIP_IN_MANUAL
+namespace CGAL
+{
+namespace Point_set_super_resolution
+{
+namespace internal
+{
+
+/// How patches are built from a scan.
+struct Patch_parameters
+{
+  double radius = 0;  ///< patch radius r: neighbours of the quadric fit, half-width of the grids
+  int lr_side = 0;    ///< m_lr
+  bool robust = true; ///< L1 (IRLS, weighted median) instead of L2
+
+  double lr_bin_width() const { return 2. * radius / lr_side; }
+  /// tangential scale of the descriptor's Gaussian weights: the paper's neighbourhood "comparable with
+  /// the size of the bin", taken as half a bin so that a texture of a few bins is not averaged away
+  double lr_sigma() const { return 0.5 * lr_bin_width(); }
+  /// a bin with no sample within this tangential distance is invalid
+  double lr_support() const { return lr_bin_width(); }
+  /// points gathered for a patch: far enough to support the corner bins of the grid
+  double gather_radius() const { return std::sqrt(2.) * radius + 3. * lr_sigma(); }
+  /// samples kept in patch coordinates: the grid square grown by the kernel's reach
+  double sample_extent() const { return radius + 3. * lr_sigma(); }
+  Grid_geometry lr_grid() const
+  {
+    Grid_geometry g;
+    g.side = lr_side;
+    g.bin_width = lr_bin_width();
+    return g;
+  }
+};
+
+/// The patches of one scan, stored flat: patch `i` is centred at point `i` of the scan.
+struct Patch_set
+{
+  int scan_id = 0;
+  Grid_geometry lr_grid;
+  std::vector<Local_frame> frames;
+  std::vector<std::uint8_t> patch_valid;
+  std::vector<std::size_t> sample_offset; ///< samples of patch i: [sample_offset[i], sample_offset[i+1])
+  std::vector<Patch_point> samples;       ///< the measured points of each patch, in its coordinates
+  std::vector<float> heights;             ///< descriptors, lr_grid.size() per patch
+  std::vector<std::uint8_t> bin_valid;
+
+  std::size_t size() const { return frames.size(); }
+  const float* descriptor(std::size_t i) const { return heights.data() + i * lr_grid.size(); }
+  const std::uint8_t* descriptor_valid(std::size_t i) const { return bin_valid.data() + i * lr_grid.size(); }
+};
+
+/// One patch's computation, from the scan and its index: frame, samples, descriptor.
+/// Returns false when the patch is unusable (fit failed or fewer than half of its bins valid).
+struct Patch_builder
+{
+  const std::vector<Vec3>& points;
+  const std::vector<Vec3>& normals;
+  const Point_index& index;
+  Patch_parameters parameters;
+
+  // per-thread scratch
+  struct Workspace
+  {
+    std::vector<std::uint32_t> neighbors;
+    std::vector<Vec3> fit_points;
+    std::vector<Weighted_sample> weighted;
+    Height_field field;
+    Height_field_workspace hf;
+  };
+
+  bool build(std::size_t i, Local_frame& frame, std::vector<Patch_point>& samples, Height_field& field,
+             Workspace& ws) const
+  {
+    samples.clear();
+    index.radius_query(points[i], parameters.gather_radius(), ws.neighbors);
+    ws.fit_points.clear();
+    ws.fit_points.push_back(points[i]); // the patch's own point first: the Monge fit is centred on it
+    for(std::uint32_t j : ws.neighbors)
+      if(j != i && (points[j] - points[i]).squaredNorm() <= parameters.radius * parameters.radius)
+        ws.fit_points.push_back(points[j]);
+    frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust);
+    if(!frame.is_valid())
+      return false;
+    const double extent = parameters.sample_extent();
+    ws.weighted.clear();
+    for(std::uint32_t j : ws.neighbors)
+    {
+      double u, v, h;
+      if(!to_patch_coordinates(frame, points[j], u, v, h))
+        continue;
+      if(std::abs(u) > extent || std::abs(v) > extent)
+        continue;
+      samples.push_back(Patch_point{float(u), float(v), float(h)});
+      ws.weighted.push_back(Weighted_sample{float(u), float(v), float(h), 1.f});
+    }
+    const Grid_geometry grid = parameters.lr_grid();
+    estimate_height_field(ws.weighted, grid, parameters.lr_sigma(), parameters.lr_support(), parameters.robust, field,
+                          ws.hf);
+    return 2 * field.number_of_valid_bins() >= grid.size();
+  }
+};
+
+/// Builds the patches of every point of a scan in parallel. Deterministic whatever the thread count.
+inline void build_patch_set(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, const Point_index& index,
+                            const Patch_parameters& parameters, int threads, Progress& progress, Patch_set& out)
+{
+  const std::size_t n = points.size();
+  const Grid_geometry grid = parameters.lr_grid();
+  const int nb = grid.size();
+  out.lr_grid = grid;
+  out.frames.assign(n, Local_frame());
+  out.patch_valid.assign(n, 0);
+  out.heights.assign(n * nb, 0.f);
+  out.bin_valid.assign(n * nb, 0);
+  std::vector<std::vector<Patch_point>> samples(n);
+  Patch_builder builder{points, normals, index, parameters};
+  std::vector<Patch_builder::Workspace> ws(threads);
+  parallel_for(n, threads, progress,
+               [&](std::size_t i, int t)
+               {
+                 Height_field& field = ws[t].field;
+                 if(!builder.build(i, out.frames[i], samples[i], field, ws[t]))
+                 {
+                   samples[i].clear();
+                   samples[i].shrink_to_fit();
+                   return;
+                 }
+                 out.patch_valid[i] = 1;
+                 std::copy(field.height.begin(), field.height.end(), out.heights.begin() + i * nb);
+                 std::copy(field.valid.begin(), field.valid.end(), out.bin_valid.begin() + i * nb);
+               });
+  out.sample_offset.assign(n + 1, 0);
+  for(std::size_t i = 0; i < n; ++i)
+    out.sample_offset[i + 1] = out.sample_offset[i] + samples[i].size();
+  out.samples.resize(out.sample_offset[n]);
+  for(std::size_t i = 0; i < n; ++i)
+    std::copy(samples[i].begin(), samples[i].end(), out.samples.begin() + out.sample_offset[i]);
+}
+
+} // namespace internal
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+/// \endcond
+
+#endif

@@ -1,0 +1,145 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Stage 6: Poisson-disk resampling by weighted sample elimination (Yuksel, "Sample Elimination for
+// Generating Poisson Disk Sample Sets", Computer Graphics Forum 2015), the operation that CGAL 6.1
+// provides as `CGAL::poisson_eliminate()`; Debian's CGAL 5.5 has not got it, so it is written here.
+//
+// Two modes: an exact output count (the weights of the paper with weight limiting), or a Poisson-disk
+// radius (eliminate until no two samples are closer than the radius).
+
+#ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
+#define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
+
+#include <CGAL/Point_set_super_resolution/internal/Point_index.h>
+
+#include <cmath>
+#include <cstdint>
+#include <queue>
+#include <vector>
+
+/// \cond SKIP_IN_MANUAL
+namespace CGAL
+{
+namespace Point_set_super_resolution
+{
+namespace internal
+{
+
+/// Yuksel's r_max for `count` samples on a surface of area `area`.
+inline double poisson_radius_for_count(double area, std::size_t count)
+{
+  return std::sqrt(area / (2. * std::sqrt(3.) * double(std::max<std::size_t>(count, 1))));
+}
+
+/// Returns the indices (increasing) of the samples of `points` that are kept.
+/// If `target_count` > 0, exactly min(target_count, points.size()) samples are kept, with Yuksel's
+/// r_max computed from `area`; otherwise samples are eliminated until no two kept samples are closer
+/// than `min_distance`.
+inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& points, std::size_t target_count,
+                                                    double area, double min_distance)
+{
+  const std::size_t n = points.size();
+  std::vector<std::uint32_t> kept;
+  if(n == 0)
+    return kept;
+  const bool by_count = target_count > 0;
+  if(by_count && target_count >= n)
+  {
+    kept.resize(n);
+    for(std::size_t i = 0; i < n; ++i)
+      kept[i] = static_cast<std::uint32_t>(i);
+    return kept;
+  }
+  const double r_max = by_count ? poisson_radius_for_count(area, target_count) : 0.5 * min_distance;
+  const double d_max = 2. * r_max;
+  const double alpha = 8.;
+  double r_min = 0;
+  if(by_count)
+  {
+    const double beta = 0.65, gamma = 1.5;
+    r_min = r_max * (1. - std::pow(double(target_count) / double(n), gamma)) * beta;
+  }
+  Point_index index(points);
+  // neighbour lists (CSR) with precomputed pair weights
+  std::vector<std::size_t> offset(n + 1, 0);
+  std::vector<std::uint32_t> nbr;
+  std::vector<float> wgt;
+  std::vector<std::uint32_t> tmp;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    index.radius_query(points[i], d_max, tmp);
+    for(std::uint32_t j : tmp)
+    {
+      if(j == i)
+        continue;
+      const double d = std::max((points[j] - points[i]).norm(), r_min);
+      if(d >= d_max)
+        continue;
+      nbr.push_back(j);
+      wgt.push_back(static_cast<float>(std::pow(1. - d / d_max, alpha)));
+    }
+    offset[i + 1] = nbr.size();
+  }
+  std::vector<std::uint8_t> alive(n, 1);
+  auto weight = [&](std::size_t i)
+  {
+    double w = 0;
+    for(std::size_t k = offset[i]; k < offset[i + 1]; ++k)
+      if(alive[nbr[k]])
+        w += wgt[k];
+    return w;
+  };
+  std::vector<double> current(n);
+  typedef std::pair<double, std::uint32_t> Item; // max weight first, then lower index
+  auto cmp = [](const Item& a, const Item& b)
+  { return a.first < b.first || (a.first == b.first && a.second > b.second); };
+  std::priority_queue<Item, std::vector<Item>, decltype(cmp)> heap(cmp);
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    current[i] = weight(i);
+    heap.push(Item(current[i], static_cast<std::uint32_t>(i)));
+  }
+  std::size_t remaining = n;
+  while(!heap.empty())
+  {
+    if(by_count && remaining <= target_count)
+      break;
+    const Item top = heap.top();
+    heap.pop();
+    const std::uint32_t i = top.second;
+    if(!alive[i] || top.first != current[i])
+      continue; // stale entry
+    // recompute exactly: the incremental updates accumulate rounding
+    const double w = weight(i);
+    if(w != current[i])
+    {
+      current[i] = w;
+      heap.push(Item(w, i));
+      continue;
+    }
+    if(!by_count && w <= 0)
+      break; // no two live samples closer than min_distance
+    alive[i] = 0;
+    --remaining;
+    for(std::size_t k = offset[i]; k < offset[i + 1]; ++k)
+    {
+      const std::uint32_t j = nbr[k];
+      if(!alive[j])
+        continue;
+      current[j] = weight(j);
+      heap.push(Item(current[j], j));
+    }
+  }
+  for(std::size_t i = 0; i < n; ++i)
+    if(alive[i])
+      kept.push_back(static_cast<std::uint32_t>(i));
+  return kept;
+}
+
+} // namespace internal
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+/// \endcond
+
+#endif

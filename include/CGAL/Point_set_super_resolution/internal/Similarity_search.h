@@ -1,0 +1,434 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Stage 3: similar patches (paper section 5).
+//
+// d_sim is the RMS height difference over the bins valid in both descriptors (infinite when they share
+// fewer than half of the bins); w_sim = exp(-d_sim^2 / (2 r_sim^2)); a patch is similar when
+// d_sim <= r_sim. Each descriptor is stored once and queried in both frame orientations.
+//
+// The search walks a CGAL kd-tree over the descriptors projected onto their first principal axes, in
+// increasing projected distance. An orthonormal projection never lengthens a distance, so the walk
+// stops exactly once the projected distance exceeds the largest distance still of interest (r_sim, or
+// the k-th best exact distance found so far); candidates are re-ranked with the exact masked d_sim.
+// (Exact for descriptors whose bins are all valid; invalid bins are filled with 0, the quadric.)
+
+#ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
+#define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
+
+#include <CGAL/Point_set_super_resolution/internal/Descriptor.h>
+
+#include <CGAL/Euclidean_distance.h>
+#include <CGAL/Fuzzy_sphere.h>
+#include <CGAL/Kd_tree.h>
+#include <CGAL/Orthogonal_incremental_neighbor_search.h>
+#include <CGAL/Search_traits.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+/// \cond SKIP_IN_MANUAL
+namespace CGAL
+{
+namespace Point_set_super_resolution
+{
+namespace internal
+{
+
+/// Masked RMS distance between descriptors `a` and `b` (of `nb` bins); `flip_b` compares `a` with `b`
+/// turned half a turn. Infinite when fewer than half of the bins are valid in both.
+inline double similarity_distance(const float* a, const std::uint8_t* va, const float* b, const std::uint8_t* vb,
+                                  int nb, bool flip_b)
+{
+  double s = 0;
+  int common = 0;
+  for(int k = 0; k < nb; ++k)
+  {
+    const int kb = flip_b ? nb - 1 - k : k;
+    if(va[k] && vb[kb])
+    {
+      const double d = double(a[k]) - double(b[kb]);
+      s += d * d;
+      ++common;
+    }
+  }
+  if(2 * common < nb || common == 0)
+    return std::numeric_limits<double>::infinity();
+  return std::sqrt(s / common);
+}
+
+inline double similarity_weight(double distance, double similarity_radius)
+{
+  return std::exp(-distance * distance / (2. * similarity_radius * similarity_radius));
+}
+
+/// A similar patch of a query patch, and how to lift its samples onto the query: a sample (u, v, h)
+/// of `patch`, turned half a turn first when `flipped`, then rotated by `angle` in the (u, v) plane,
+/// goes to (u' + du, v' + dv, h + dh).
+struct Match
+{
+  std::uint32_t patch = 0;
+  bool flipped = false;
+  float distance = 0;
+  float weight = 1;
+  float angle = 0;
+  float du = 0, dv = 0, dh = 0;
+  /// height correction a u + b v + c u^2 + d u v + e v^2 at the lifted (u, v): the difference of the
+  /// two patches' quadrics, which absorb different parts of the detail
+  float quadric[5] = {0, 0, 0, 0, 0};
+
+  float height_correction(float u, float v) const
+  {
+    return dh + quadric[0] * u + quadric[1] * v + quadric[2] * u * u + quadric[3] * u * v + quadric[4] * v * v;
+  }
+
+  /// where a sample (u, v) of the similar patch lands in the query's coordinates
+  void lift(float u, float v, float& lu, float& lv) const
+  {
+    const float sign = flipped ? -1.f : 1.f;
+    const float c = std::cos(angle), s = std::sin(angle);
+    lu = sign * (c * u - s * v) + du;
+    lv = sign * (s * u + c * v) + dv;
+  }
+};
+
+/// Registers descriptor `b` (of a similar patch, already in the query's orientation through `flip_b`)
+/// onto `a`: the shift (du, dv) and height offset dh minimising the masked squared difference
+/// `sum (b(U - t) + dh - a(U))^2` over the low-resolution grid, by damped Gauss-Newton with bilinear
+/// interpolation of `b`; |t| stays within one bin. Keeps the identity shift if it does not help.
+inline void register_descriptors(const float* a, const std::uint8_t* va, const float* b, const std::uint8_t* vb,
+                                 const Grid_geometry& grid, bool flip_b, Match& m)
+{
+  const int side = grid.side, nb = grid.size();
+  auto B = [&](int i, int j, bool& ok) -> double
+  {
+    int k = i * side + j;
+    if(flip_b)
+      k = nb - 1 - k;
+    ok = vb[k] != 0;
+    return b[k];
+  };
+  // residual and Jacobian at parameters (tu, tv, c) in bin units
+  auto evaluate = [&](double tu, double tv, double c, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr, int& used)
+  {
+    double cost = 0;
+    used = 0;
+    for(int i = 0; i < side; ++i)
+      for(int j = 0; j < side; ++j)
+      {
+        if(!va[i * side + j])
+          continue;
+        const double fi = i - tu, fj = j - tv; // b evaluated at U - t
+        if(fi < 0 || fj < 0 || fi > side - 1 || fj > side - 1)
+          continue;
+        const int i0 = std::min(static_cast<int>(fi), side - 2), j0 = std::min(static_cast<int>(fj), side - 2);
+        const double x = fi - i0, y = fj - j0;
+        bool o00, o01, o10, o11;
+        const double h00 = B(i0, j0, o00), h01 = B(i0, j0 + 1, o01), h10 = B(i0 + 1, j0, o10),
+                     h11 = B(i0 + 1, j0 + 1, o11);
+        if(!(o00 && o01 && o10 && o11))
+          continue;
+        const double hb = (1 - x) * (1 - y) * h00 + (1 - x) * y * h01 + x * (1 - y) * h10 + x * y * h11;
+        const double gi = (1 - y) * (h10 - h00) + y * (h11 - h01); // d b / d fi
+        const double gj = (1 - x) * (h01 - h00) + x * (h11 - h10);
+        const double r = hb + c - a[i * side + j];
+        cost += r * r;
+        ++used;
+        if(JtJ)
+        {
+          const Eigen::Vector3d J(-gi, -gj, 1.); // d fi / d tu = -1
+          *JtJ += J * J.transpose();
+          *Jtr += J * r;
+        }
+      }
+    return cost;
+  };
+  int used0;
+  // start from the best pure offset
+  double c0 = 0;
+  {
+    double s = 0;
+    int n = 0;
+    for(int k = 0; k < nb; ++k)
+    {
+      const int kb = flip_b ? nb - 1 - k : k;
+      if(va[k] && vb[kb])
+      {
+        s += double(a[k]) - double(b[kb]);
+        ++n;
+      }
+    }
+    c0 = n ? s / n : 0;
+  }
+  const double cost_offset = evaluate(0, 0, c0, nullptr, nullptr, used0);
+  if(used0 < nb / 2)
+    return;
+  double tu = 0, tv = 0, c = c0, cost = cost_offset, lambda = 1e-3;
+  for(int it = 0; it < 10; ++it)
+  {
+    Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d Jtr = Eigen::Vector3d::Zero();
+    int used;
+    evaluate(tu, tv, c, &JtJ, &Jtr, used);
+    Eigen::Matrix3d A = JtJ;
+    A.diagonal() *= (1. + lambda);
+    A.diagonal().array() += 1e-9;
+    const Eigen::Vector3d step = A.ldlt().solve(-Jtr);
+    if(!step.allFinite())
+      break;
+    const double ntu = std::max(-1., std::min(1., tu + step[0]));
+    const double ntv = std::max(-1., std::min(1., tv + step[1]));
+    const double nc = c + step[2];
+    int nused;
+    const double ncost = evaluate(ntu, ntv, nc, nullptr, nullptr, nused);
+    // compare mean costs: a shift may move bins out of the overlap
+    if(nused >= nb / 2 && ncost / nused < cost / std::max(used, 1))
+    {
+      tu = ntu;
+      tv = ntv;
+      c = nc;
+      cost = ncost;
+      lambda *= 0.3;
+      if(step.head<2>().norm() < 1e-3)
+        break;
+    }
+    else
+      lambda *= 10.;
+  }
+  m.du = static_cast<float>(tu * grid.bin_width);
+  m.dv = static_cast<float>(tv * grid.bin_width);
+  m.dh = static_cast<float>(c);
+}
+
+/// The descriptor search structure over one or several patch sets (several scans).
+class Descriptor_index
+{
+public:
+  static constexpr int reduced_dimension = 12;
+  struct Entry
+  {
+    std::array<double, reduced_dimension> c;
+    std::uint32_t set, patch;
+  };
+  struct Coordinates
+  {
+    typedef const double* result_type;
+    const double* operator()(const Entry& e) const { return e.c.data(); }
+    const double* operator()(const Entry& e, int) const { return e.c.data() + reduced_dimension; }
+  };
+  typedef CGAL::Search_traits<double, Entry, const double*, Coordinates, CGAL::Dimension_tag<reduced_dimension>> Traits;
+  typedef CGAL::Kd_tree<Traits> Tree;
+  typedef CGAL::Orthogonal_incremental_neighbor_search<Traits> Incremental_search;
+  typedef CGAL::Fuzzy_sphere<Traits> Sphere;
+  struct Too_many_candidates
+  {
+  };
+  /// output iterator of a range search that gives up past `limit` results
+  struct Collector
+  {
+    std::vector<const Entry*>* out;
+    std::size_t limit;
+    Collector& operator*() { return *this; }
+    Collector& operator++() { return *this; }
+    Collector operator++(int) { return *this; }
+    Collector& operator=(const Entry& e)
+    {
+      out->push_back(&e);
+      if(out->size() > limit)
+        throw Too_many_candidates();
+      return *this;
+    }
+  };
+
+  /// Indexes the valid patches of `sets` (all with the same grid).
+  explicit Descriptor_index(const std::vector<const Patch_set*>& sets) : m_sets(sets)
+  {
+    const int nb = sets.front()->lr_grid.size();
+    m_nb = nb;
+    compute_basis();
+    std::vector<Entry> entries;
+    for(std::uint32_t s = 0; s < sets.size(); ++s)
+      for(std::uint32_t i = 0; i < sets[s]->size(); ++i)
+        if(sets[s]->patch_valid[i])
+        {
+          Entry e;
+          project(sets[s]->descriptor(i), sets[s]->descriptor_valid(i), false, e.c);
+          e.set = s;
+          e.patch = i;
+          entries.push_back(e);
+        }
+    m_tree.reset(new Tree(entries.begin(), entries.end()));
+    m_tree->build();
+  }
+
+  std::size_t size() const { return m_tree->size(); }
+
+  /// The similar patches of patch `i` of set `query_set` with d_sim <= `radius`, at most `k` of them,
+  /// best first, the query itself excluded. Pass `radius` = infinity for the k nearest.
+  void query(std::uint32_t query_set, std::uint32_t i, double radius, std::size_t k, std::vector<Match>& out,
+             std::vector<std::uint32_t>* out_sets = nullptr) const
+  {
+    out.clear();
+    if(out_sets)
+      out_sets->clear();
+    if(k == 0 || size() == 0)
+      return;
+    const Patch_set& qs = *m_sets[query_set];
+    const float* a = qs.descriptor(i);
+    const std::uint8_t* va = qs.descriptor_valid(i);
+    struct Candidate
+    {
+      double d;
+      std::uint32_t set, patch;
+      bool flipped;
+    };
+    std::vector<Candidate> best; // sorted, at most k
+    auto consider = [&](const Entry& e, bool flipped, double worst)
+    {
+      if(e.set == query_set && e.patch == i)
+        return;
+      const Patch_set& ps = *m_sets[e.set];
+      // the query turned half a turn against b equals the query against b turned half a turn
+      const double d = similarity_distance(a, va, ps.descriptor(e.patch), ps.descriptor_valid(e.patch), m_nb, flipped);
+      if(!(d <= worst))
+        return;
+      Candidate c{d, e.set, e.patch, flipped};
+      auto pos = std::upper_bound(best.begin(), best.end(), c,
+                                  [](const Candidate& x, const Candidate& y) {
+                                    return x.d < y.d ||
+                                           (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
+                                  });
+      best.insert(pos, c);
+      if(best.size() > k)
+        best.pop_back();
+    };
+    for(int orientation = 0; orientation < 2; ++orientation)
+    {
+      const bool flipped = orientation == 1;
+      Entry q;
+      project(a, va, flipped, q.c);
+      if(std::isfinite(radius))
+      {
+        // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
+        // the projection; give up past a bound and walk incrementally instead
+        std::vector<const Entry*> found;
+        const std::size_t limit = 256 * k + 1024;
+        try
+        {
+          Sphere sphere(q, radius * std::sqrt(double(m_nb)) * (1. + 1e-9));
+          m_tree->search(Collector{&found, limit}, sphere);
+          for(const Entry* e : found)
+            consider(*e, flipped, radius);
+          continue;
+        }
+        catch(const Too_many_candidates&)
+        {
+        }
+      }
+      Incremental_search search(*m_tree, q);
+      for(auto it = search.begin(); it != search.end(); ++it)
+      {
+        const double lower = std::sqrt(std::max(0., it->second) / m_nb);
+        const double worst = best.size() < k ? radius : std::min(radius, best.back().d);
+        if(lower > worst)
+          break;
+        consider(it->first, flipped, worst);
+      }
+    }
+    // a patch found in both orientations keeps the better one
+    for(const Candidate& c : best)
+    {
+      bool seen = false;
+      for(std::size_t t = 0; t < out.size(); ++t)
+        if(out[t].patch == c.patch && (!out_sets || (*out_sets)[t] == c.set))
+          seen = true;
+      if(seen)
+        continue;
+      Match m;
+      m.patch = c.patch;
+      m.flipped = c.flipped;
+      m.distance = static_cast<float>(c.d);
+      out.push_back(m);
+      if(out_sets)
+        out_sets->push_back(c.set);
+    }
+  }
+
+private:
+  void fill(const float* h, const std::uint8_t* v, bool flipped, Eigen::VectorXd& x) const
+  {
+    x.resize(m_nb);
+    for(int k = 0; k < m_nb; ++k)
+    {
+      const int kk = flipped ? m_nb - 1 - k : k;
+      x[k] = v[kk] ? double(h[kk]) : 0.;
+    }
+  }
+  void project(const float* h, const std::uint8_t* v, bool flipped, std::array<double, reduced_dimension>& c) const
+  {
+    Eigen::VectorXd x;
+    fill(h, v, flipped, x);
+    x -= m_mean;
+    for(int d = 0; d < reduced_dimension; ++d)
+      c[d] = d < m_basis.cols() ? m_basis.col(d).dot(x) : 0.;
+  }
+  void compute_basis()
+  {
+    m_mean = Eigen::VectorXd::Zero(m_nb);
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m_nb, m_nb);
+    std::size_t count = 0;
+    // at most about 20000 descriptors, evenly strided, in both orientations (the queries use both)
+    std::size_t total = 0;
+    for(const Patch_set* s : m_sets)
+      total += s->size();
+    const std::size_t stride = std::max<std::size_t>(1, total / 20000);
+    std::size_t g = 0;
+    Eigen::VectorXd x;
+    std::vector<Eigen::VectorXd> xs;
+    for(const Patch_set* s : m_sets)
+      for(std::size_t i = 0; i < s->size(); ++i, ++g)
+        if(g % stride == 0 && s->patch_valid[i])
+          for(int o = 0; o < 2; ++o)
+          {
+            fill(s->descriptor(i), s->descriptor_valid(i), o == 1, x);
+            xs.push_back(x);
+            m_mean += x;
+            ++count;
+          }
+    if(count == 0)
+    {
+      m_basis = Eigen::MatrixXd::Identity(m_nb, std::min(m_nb, reduced_dimension));
+      return;
+    }
+    m_mean /= double(count);
+    for(const Eigen::VectorXd& y : xs)
+    {
+      const Eigen::VectorXd c = y - m_mean;
+      cov.noalias() += c * c.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov);
+    const int dims = std::min(m_nb, reduced_dimension);
+    m_basis.resize(m_nb, dims);
+    for(int d = 0; d < dims; ++d)
+      m_basis.col(d) = es.eigenvectors().col(m_nb - 1 - d); // largest variance first
+  }
+
+  std::vector<const Patch_set*> m_sets;
+  int m_nb = 0;
+  Eigen::VectorXd m_mean;
+  Eigen::MatrixXd m_basis;
+  std::unique_ptr<Tree> m_tree;
+};
+
+} // namespace internal
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+/// \endcond
+
+#endif

@@ -1,0 +1,186 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Named parameters, report and exceptions of CGAL::super_resolve_point_set().
+
+#ifndef CGAL_POINT_SET_SUPER_RESOLUTION_PARAMETERS_H
+#define CGAL_POINT_SET_SUPER_RESOLUTION_PARAMETERS_H
+
+#include <CGAL/Named_function_parameters.h>
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace CGAL
+{
+namespace Point_set_super_resolution
+{
+
+/// \ingroup PkgPointSetSuperResolutionRef
+/// Base class of every exception thrown by `CGAL::super_resolve_point_set()`.
+class Super_resolution_error : public std::runtime_error
+{
+public:
+  explicit Super_resolution_error(const std::string& what) : std::runtime_error(what) {}
+};
+
+/// \ingroup PkgPointSetSuperResolutionRef
+/// Thrown when a named parameter has an invalid value; the message names the parameter.
+class Invalid_parameter : public Super_resolution_error
+{
+public:
+  Invalid_parameter(const std::string& parameter, const std::string& why)
+      : Super_resolution_error("invalid parameter '" + parameter + "': " + why), m_parameter(parameter)
+  {
+  }
+  /// the name of the offending parameter, as spelled in the named parameters
+  const std::string& parameter() const { return m_parameter; }
+
+private:
+  std::string m_parameter;
+};
+
+/// \ingroup PkgPointSetSuperResolutionRef
+/// Thrown when the input point set carries no surface that can be fitted (too few points, all points
+/// identical or collinear, missing or invalid normals).
+class Invalid_input : public Super_resolution_error
+{
+public:
+  explicit Invalid_input(const std::string& why) : Super_resolution_error("invalid input: " + why) {}
+};
+
+/// \ingroup PkgPointSetSuperResolutionRef
+/// What a call of `CGAL::super_resolve_point_set()` did: the parameters it used (defaults resolved),
+/// the counts and the wall time of each stage. Pass a pointer to one with the named parameter `report`.
+struct Super_resolution_report
+{
+  // parameters as used
+  double average_spacing = 0;
+  double patch_radius = 0;
+  double similarity_radius = 0;
+  unsigned int number_of_low_resolution_bins = 0;   ///< grid side m_lr
+  unsigned int number_of_super_resolution_bins = 0; ///< grid side m_sr
+  unsigned int maximum_number_of_similar_patches = 0;
+  bool robust = true;
+  bool registration = true;
+  int number_of_threads = 1;
+  // counts
+  std::size_t number_of_input_points = 0;
+  std::size_t number_of_dropped_points = 0;  ///< non-finite input points or normals, ignored
+  std::size_t number_of_patches = 0;         ///< input points whose local fit succeeded
+  double mean_number_of_similar_patches = 0; ///< mean count, self excluded
+  double mean_similarity_weight_sum = 0;     ///< the paper's K (self included)
+  std::size_t number_of_candidates = 0;
+  std::size_t number_of_output_points = 0;
+  bool cancelled = false;
+  // wall times in seconds, in pipeline order
+  std::vector<std::pair<std::string, double>> stage_seconds;
+};
+
+namespace internal_np
+{
+enum patch_radius_t
+{
+  patch_radius
+};
+enum similarity_radius_t
+{
+  similarity_radius
+};
+enum number_of_low_resolution_bins_t
+{
+  number_of_low_resolution_bins
+};
+enum number_of_super_resolution_bins_t
+{
+  number_of_super_resolution_bins
+};
+enum maximum_number_of_similar_patches_t
+{
+  maximum_number_of_similar_patches
+};
+enum robust_t
+{
+  robust
+};
+enum registration_t
+{
+  registration
+};
+enum number_of_threads_t
+{
+  number_of_threads
+};
+enum report_t
+{
+  report
+};
+} // namespace internal_np
+
+/// \ingroup PkgPointSetSuperResolutionRef
+/// A chain of named parameters of `CGAL::super_resolve_point_set()`. It is a
+/// `CGAL::Named_function_parameters`, so every parameter of \cgal (`point_map`, `normal_map`,
+/// `callback`, `number_of_output_points`, `geom_traits`...) can follow the parameters of this package:
+/// \code
+/// namespace PSR = CGAL::Point_set_super_resolution::parameters;
+/// PSR::patch_radius(0.5).similarity_radius(0.01).point_map(pm).normal_map(nm)
+/// \endcode
+/// The parameters of this package must come first in the chain.
+template <typename T, typename Tag, typename Base = CGAL::internal_np::No_property>
+struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
+{
+  typedef CGAL::Named_function_parameters<T, Tag, Base> cgal_base;
+  typedef Named_parameters<T, Tag, Base> self;
+
+  Named_parameters(const T& v) : cgal_base(v) {}
+  Named_parameters(const T& v, const Base& b) : cgal_base(v, b) {}
+
+#define CGAL_PSR_add_named_parameter(X, Z)                                                                             \
+  template <typename K> Named_parameters<K, internal_np::X, self> Z(const K& k) const                                  \
+  {                                                                                                                    \
+    return Named_parameters<K, internal_np::X, self>(k, *this);                                                        \
+  }
+  CGAL_PSR_add_named_parameter(patch_radius_t, patch_radius)
+      CGAL_PSR_add_named_parameter(similarity_radius_t, similarity_radius)
+          CGAL_PSR_add_named_parameter(number_of_low_resolution_bins_t, number_of_low_resolution_bins)
+              CGAL_PSR_add_named_parameter(number_of_super_resolution_bins_t, number_of_super_resolution_bins)
+                  CGAL_PSR_add_named_parameter(maximum_number_of_similar_patches_t, maximum_number_of_similar_patches)
+                      CGAL_PSR_add_named_parameter(robust_t, robust)
+                          CGAL_PSR_add_named_parameter(registration_t, registration)
+                              CGAL_PSR_add_named_parameter(number_of_threads_t, number_of_threads)
+                                  CGAL_PSR_add_named_parameter(report_t, report)
+#undef CGAL_PSR_add_named_parameter
+};
+
+namespace parameters
+{
+
+#define CGAL_PSR_add_free_parameter(X, Z)                                                                              \
+  template <typename K> Named_parameters<K, internal_np::X> Z(const K& k)                                              \
+  {                                                                                                                    \
+    return Named_parameters<K, internal_np::X>(k);                                                                     \
+  }
+CGAL_PSR_add_free_parameter(patch_radius_t, patch_radius)
+    CGAL_PSR_add_free_parameter(similarity_radius_t, similarity_radius)
+        CGAL_PSR_add_free_parameter(number_of_low_resolution_bins_t, number_of_low_resolution_bins)
+            CGAL_PSR_add_free_parameter(number_of_super_resolution_bins_t, number_of_super_resolution_bins)
+                CGAL_PSR_add_free_parameter(maximum_number_of_similar_patches_t, maximum_number_of_similar_patches)
+                    CGAL_PSR_add_free_parameter(robust_t, robust)
+                        CGAL_PSR_add_free_parameter(registration_t, registration)
+                            CGAL_PSR_add_free_parameter(number_of_threads_t, number_of_threads)
+                                CGAL_PSR_add_free_parameter(report_t, report)
+#undef CGAL_PSR_add_free_parameter
+
+    /// An empty chain to start from, so that every parameter can be appended with member syntax.
+    inline Named_parameters<bool, CGAL::internal_np::all_default_t> default_values()
+{
+  return Named_parameters<bool, CGAL::internal_np::all_default_t>(true);
+}
+
+} // namespace parameters
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+
+#endif // CGAL_POINT_SET_SUPER_RESOLUTION_PARAMETERS_H

@@ -1,0 +1,658 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Author(s) : The Point_set_super_resolution authors
+
+#ifndef CGAL_SUPER_RESOLVE_POINT_SET_H
+#define CGAL_SUPER_RESOLVE_POINT_SET_H
+
+#include <CGAL/Point_set_super_resolution/parameters.h>
+#include <CGAL/Point_set_super_resolution/internal/Descriptor.h>
+#include <CGAL/Point_set_super_resolution/internal/Parallel.h>
+#include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
+#include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
+#include <CGAL/Point_set_super_resolution/internal/Projection.h>
+#include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+
+#include <CGAL/Named_function_parameters.h>
+#include <CGAL/Point_set_processing_3/internal/Callback_wrapper.h>
+#include <CGAL/boost/graph/named_params_helper.h>
+#include <CGAL/compute_average_spacing.h>
+#include <CGAL/Real_timer.h>
+#include <CGAL/tags.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <iterator>
+#include <limits>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace CGAL
+{
+
+/// \cond SKIP_IN_MANUAL
+namespace Point_set_super_resolution
+{
+namespace internal
+{
+
+/// Everything the pipeline needs, with the defaults resolved where they do not depend on the data.
+struct Settings
+{
+  double patch_radius = 0;      // 0: 3 average spacings
+  double similarity_radius = 0; // 0: from the data
+  int lr_side = 0;              // 0: from the patch radius
+  int sr_side = 0;              // 0: from the similarity weights
+  std::size_t max_similar = 16;
+  std::size_t output_count = 0; // 0: natural density
+  bool robust = true;
+  bool registration = true;
+  int threads = 1;
+};
+
+inline void check_settings(const Settings& s)
+{
+  auto finite_nonneg = [](double x) { return std::isfinite(x) && x >= 0; };
+  if(!finite_nonneg(s.patch_radius))
+    throw Invalid_parameter("patch_radius", "must be a positive finite number (or 0 for the default)");
+  if(!finite_nonneg(s.similarity_radius))
+    throw Invalid_parameter("similarity_radius", "must be a positive finite number (or 0 for the default)");
+  if(s.lr_side < 0 || s.lr_side == 1 || s.lr_side > 64)
+    throw Invalid_parameter("number_of_low_resolution_bins", "the grid side must be in [2, 64] (or 0 for the default)");
+  if(s.sr_side < 0 || s.sr_side == 1 || s.sr_side > 256)
+    throw Invalid_parameter("number_of_super_resolution_bins",
+                            "the grid side must be in [2, 256] (or 0 for the default)");
+  if(s.lr_side > 0 && s.sr_side > 0 && s.sr_side < s.lr_side)
+    throw Invalid_parameter("number_of_super_resolution_bins",
+                            "must not be smaller than number_of_low_resolution_bins");
+  if(s.max_similar > 4096)
+    throw Invalid_parameter("maximum_number_of_similar_patches", "must be at most 4096");
+  if(s.threads < 0)
+    throw Invalid_parameter("number_of_threads", "must be positive (or 0 for all available)");
+}
+
+/// Mean distance to the 6 nearest neighbours, with CGAL's function (sequential: CGAL's parallel
+/// version needs TBB, which this package does not use).
+inline double average_spacing(const std::vector<Vec3>& points)
+{
+  std::vector<Local_kernel::Point_3> pts;
+  pts.reserve(points.size());
+  for(const Vec3& p : points)
+    pts.emplace_back(p.x(), p.y(), p.z());
+  return CGAL::compute_average_spacing<CGAL::Sequential_tag>(pts, 6);
+}
+
+/// Refuses point sets that span less than a surface: too few, identical or collinear points.
+inline void check_spread(const std::vector<Vec3>& points)
+{
+  if(points.size() < 10)
+    throw Invalid_input("at least 10 points with finite coordinates and normals are needed, got " +
+                        std::to_string(points.size()));
+  Vec3 mean = Vec3::Zero();
+  for(const Vec3& p : points)
+    mean += p;
+  mean /= double(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for(const Vec3& p : points)
+    cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const Eigen::Vector3d ev = es.eigenvalues(); // ascending
+  if(!(ev[2] > 0))
+    throw Invalid_input("all points are identical");
+  if(!(ev[1] > 1e-12 * ev[2]))
+    throw Invalid_input("all points are collinear: there is no surface to fit");
+}
+
+/// The pipeline on one scan of clean points (finite, unit normals), in internal types.
+/// Returns false when cancelled.
+inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
+                                Progress& progress, Super_resolution_report& report, std::vector<Vec3>& out_points,
+                                std::vector<Vec3>& out_normals)
+{
+  CGAL::Real_timer timer;
+  auto stage_done = [&](const char* name)
+  {
+    report.stage_seconds.emplace_back(name, timer.time());
+    timer.reset();
+  };
+  timer.start();
+  check_spread(points);
+  const std::size_t n = points.size();
+  const int threads = s.threads;
+
+  // parameters from the data
+  const double spacing = average_spacing(points);
+  if(!(spacing > 0) || !std::isfinite(spacing))
+    throw Invalid_input("the average spacing of the points is zero: all points are duplicates");
+  report.average_spacing = spacing;
+  if(s.patch_radius == 0)
+    s.patch_radius = 3. * spacing;
+  Point_index index(points);
+  if(s.lr_side == 0)
+  {
+    // m_lr^2 = the mean number of points within the patch radius (paper section 7.1)
+    const std::size_t stride = std::max<std::size_t>(1, n / 2000);
+    std::vector<std::uint32_t> nb;
+    double sum = 0;
+    std::size_t cnt = 0;
+    for(std::size_t i = 0; i < n; i += stride, ++cnt)
+    {
+      index.radius_query(points[i], s.patch_radius, nb);
+      sum += double(nb.size());
+    }
+    s.lr_side = std::max(3, std::min(16, static_cast<int>(std::lround(std::sqrt(sum / double(cnt))))));
+    if(s.sr_side > 0 && s.sr_side < s.lr_side)
+      s.lr_side = s.sr_side;
+  }
+  Patch_parameters pp;
+  pp.radius = s.patch_radius;
+  pp.lr_side = s.lr_side;
+  pp.robust = s.robust;
+  report.patch_radius = s.patch_radius;
+  report.number_of_low_resolution_bins = s.lr_side;
+  report.robust = s.robust;
+  report.registration = s.registration;
+  report.maximum_number_of_similar_patches = static_cast<unsigned int>(s.max_similar);
+  report.number_of_threads = threads;
+  stage_done("parameters");
+
+  // stages 1 and 2: frames and descriptors
+  progress.begin_stage(0.0, 0.25);
+  Patch_set patches;
+  build_patch_set(points, normals, index, pp, threads, progress, patches);
+  if(progress.cancelled())
+    return false;
+  std::size_t valid_patches = 0;
+  for(std::uint8_t v : patches.patch_valid)
+    valid_patches += v;
+  report.number_of_patches = valid_patches;
+  if(valid_patches == 0)
+    throw Invalid_input("no patch could be fitted: the patch radius (" + std::to_string(s.patch_radius) +
+                        ") holds fewer than 6 points around every point, or the points are degenerate");
+  stage_done("frames and descriptors");
+
+  // stage 3: similar patches
+  progress.begin_stage(0.25, 0.25);
+  const std::vector<const Patch_set*> sources{&patches};
+  Descriptor_index dindex(sources);
+  if(s.similarity_radius == 0)
+  {
+    // the median over patches of the distance to their 8th most similar patch
+    const std::size_t stride = std::max<std::size_t>(1, n / 1000);
+    const std::size_t samples = (n + stride - 1) / stride;
+    std::vector<double> kth(samples, std::numeric_limits<double>::quiet_NaN());
+    std::vector<std::vector<Match>> m(threads);
+    parallel_for(samples, threads, progress,
+                 [&](std::size_t k, int t)
+                 {
+                   const std::size_t i = k * stride;
+                   if(!patches.patch_valid[i])
+                     return;
+                   dindex.query(0, static_cast<std::uint32_t>(i), std::numeric_limits<double>::infinity(), 8, m[t]);
+                   if(m[t].size() == 8)
+                     kth[k] = m[t].back().distance;
+                 });
+    if(progress.cancelled())
+      return false;
+    kth.erase(std::remove_if(kth.begin(), kth.end(), [](double x) { return !std::isfinite(x); }), kth.end());
+    if(kth.empty())
+      s.similarity_radius = 1e-3 * s.patch_radius;
+    else
+    {
+      std::nth_element(kth.begin(), kth.begin() + kth.size() / 2, kth.end());
+      s.similarity_radius = std::max(kth[kth.size() / 2], 1e-9 * s.patch_radius);
+    }
+  }
+  report.similarity_radius = s.similarity_radius;
+  stage_done("similarity radius");
+  std::vector<std::vector<Match>> matches(n);
+  std::vector<double> weight_sum(n, 0.);
+  parallel_for(n, threads, progress,
+               [&](std::size_t i, int)
+               {
+                 if(!patches.patch_valid[i] || s.max_similar == 0)
+                   return;
+                 std::vector<Match>& mi = matches[i];
+                 dindex.query(0, static_cast<std::uint32_t>(i), s.similarity_radius, s.max_similar, mi);
+                 for(Match& m : mi)
+                 {
+                   m.weight = static_cast<float>(similarity_weight(m.distance, s.similarity_radius));
+                   if(s.registration)
+                     register_descriptors(patches.descriptor(i), patches.descriptor_valid(i),
+                                          patches.descriptor(m.patch), patches.descriptor_valid(m.patch),
+                                          patches.lr_grid, m.flipped, m);
+                   weight_sum[i] += m.weight;
+                 }
+               });
+  if(progress.cancelled())
+    return false;
+  double sum_w = 0, sum_c = 0;
+  for(std::size_t i = 0; i < n; ++i)
+    if(patches.patch_valid[i])
+    {
+      sum_w += 1. + weight_sum[i];
+      sum_c += double(matches[i].size());
+    }
+  report.mean_similarity_weight_sum = sum_w / double(valid_patches);
+  report.mean_number_of_similar_patches = sum_c / double(valid_patches);
+  if(s.sr_side == 0)
+  {
+    // m_sr = sqrt(K) m_lr (paper section 7.1), from the low resolution up to twice it
+    const double K = report.mean_similarity_weight_sum;
+    s.sr_side = static_cast<int>(std::lround(std::sqrt(K) * s.lr_side));
+    s.sr_side = std::max(s.lr_side, std::min(2 * s.lr_side, s.sr_side));
+  }
+  report.number_of_super_resolution_bins = s.sr_side;
+  stage_done("similar patches");
+
+  // stage 4: super-resolved patches
+  progress.begin_stage(0.5, 0.25);
+  Super_resolved_surface surface;
+  surface.patches = &patches;
+  surface.centres = &index;
+  surface.grid = sr_grid(s.patch_radius, s.sr_side);
+  surface.sigma = 0.5 * patches.lr_grid.bin_width;
+  const int nsr = surface.grid.size();
+  surface.heights.assign(n * nsr, 0.f);
+  surface.bin_valid.assign(n * nsr, 0);
+  surface.patch_valid.assign(n, 0);
+  {
+    struct Ws
+    {
+      std::vector<Weighted_sample> scratch;
+      Height_field_workspace hf;
+      Height_field field;
+    };
+    std::vector<Ws> ws(threads);
+    const std::vector<std::uint32_t> no_sets;
+    parallel_for(n, threads, progress,
+                 [&](std::size_t i, int t)
+                 {
+                   if(!patches.patch_valid[i])
+                     return;
+                   Height_field& f = ws[t].field;
+                   synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid,
+                                    s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf);
+                   if(f.number_of_valid_bins() == 0)
+                     return;
+                   surface.patch_valid[i] = 1;
+                   std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
+                   std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
+                 });
+  }
+  if(progress.cancelled())
+    return false;
+  std::vector<std::vector<Match>>().swap(matches);
+  stage_done("super-resolved patches");
+
+  // stage 5: candidates projected onto the super-resolved surface
+  progress.begin_stage(0.75, 0.2);
+  // the surface's area, from the density at each input point: pi d_8^2 / 8 per point
+  double area = 0;
+  {
+    std::vector<std::pair<std::uint32_t, double>> nn;
+    for(std::size_t i = 0; i < n; ++i)
+    {
+      index.knn_query(points[i], 9, nn); // the point itself and 8 neighbours
+      area += CGAL_PI * nn.back().second / 8.;
+    }
+  }
+  const double d_sr = surface.grid.bin_width;
+  const double natural = area / (d_sr * d_sr); // one point per fine bin
+  const std::size_t target = s.output_count > 0 ? s.output_count : static_cast<std::size_t>(std::lround(natural));
+  // about three candidates per output point, spread over the patches
+  const double per_patch = 3. * double(target) / double(valid_patches);
+  const double emit_radius =
+      std::min(s.patch_radius, std::max(std::sqrt(2.) * d_sr, d_sr * std::sqrt(per_patch / CGAL_PI)));
+  std::vector<std::vector<Vec3>> cand_p(n), cand_n(n);
+  {
+    struct Ws
+    {
+      std::vector<Vec3> c;
+      Super_resolved_surface::Workspace pw;
+    };
+    std::vector<Ws> ws(threads);
+    const double max_move = patches.lr_grid.bin_width;
+    parallel_for(n, threads, progress,
+                 [&](std::size_t i, int t)
+                 {
+                   if(!surface.patch_valid[i])
+                     return;
+                   ws[t].c.clear();
+                   patch_candidates(surface, i, emit_radius, ws[t].c);
+                   for(const Vec3& c : ws[t].c)
+                   {
+                     Vec3 p, nn;
+                     if(!surface.project(c, p, nn, ws[t].pw))
+                       continue;
+                     if((p - c).norm() > max_move)
+                       continue;
+                     cand_p[i].push_back(p);
+                     cand_n[i].push_back(nn);
+                   }
+                 });
+  }
+  if(progress.cancelled())
+    return false;
+  std::vector<Vec3> cp, cn;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    cp.insert(cp.end(), cand_p[i].begin(), cand_p[i].end());
+    cn.insert(cn.end(), cand_n[i].begin(), cand_n[i].end());
+    std::vector<Vec3>().swap(cand_p[i]);
+    std::vector<Vec3>().swap(cand_n[i]);
+  }
+  report.number_of_candidates = cp.size();
+  stage_done("projection");
+
+  // stage 6: resampling
+  progress.begin_stage(0.95, 0.05);
+  const std::vector<std::uint32_t> kept =
+      s.output_count > 0 ? eliminate_samples(cp, target, area, 0.) : eliminate_samples(cp, 0, area, d_sr);
+  if(progress.cancelled())
+    return false;
+  out_points.clear();
+  out_normals.clear();
+  out_points.reserve(kept.size());
+  out_normals.reserve(kept.size());
+  for(std::uint32_t k : kept)
+  {
+    out_points.push_back(cp[k]);
+    out_normals.push_back(cn[k]);
+  }
+  report.number_of_output_points = out_points.size();
+  stage_done("resampling");
+  progress.report(1.);
+  return true;
+}
+
+/// The pipeline on one scan: drops the points with non-finite coordinates or normals, or zero normals,
+/// resolves the thread count, runs the stages. Settings with 0 take their automatic values.
+/// Returns false when the callback cancelled the run (`report.cancelled` is then set).
+inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
+                          const std::function<bool(double)>& callback, Super_resolution_report& report,
+                          std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
+{
+  check_settings(s);
+  if(s.threads == 0)
+    s.threads = available_threads();
+  std::vector<Vec3> pts, nrm;
+  pts.reserve(points.size());
+  nrm.reserve(points.size());
+  std::size_t dropped = 0;
+  for(std::size_t i = 0; i < points.size(); ++i)
+  {
+    const double len = normals[i].norm();
+    if(!points[i].allFinite() || !normals[i].allFinite() || !(len > 0) || !std::isfinite(len))
+    {
+      ++dropped;
+      continue;
+    }
+    pts.push_back(points[i]);
+    nrm.push_back(normals[i] / len);
+  }
+  report = Super_resolution_report();
+  report.number_of_input_points = points.size();
+  report.number_of_dropped_points = dropped;
+  Progress progress(callback);
+  out_points.clear();
+  out_normals.clear();
+  const bool done = super_resolve_clean(pts, nrm, s, progress, report, out_points, out_normals);
+  if(!done)
+  {
+    report.cancelled = true;
+    out_points.clear();
+    out_normals.clear();
+  }
+  return done;
+}
+
+} // namespace internal
+} // namespace Point_set_super_resolution
+/// \endcond
+
+/**
+   \ingroup PkgPointSetSuperResolutionAlgorithms
+
+   Super-resolves a point set with oriented normals by exploiting its local self-similarities
+   (QSR, \cgalCite{hamdi-cherif2018super}): each point's neighbourhood is described by a height field
+   over its local quadric, similar neighbourhoods are found all over the point set, their measurements
+   are aggregated into a finer height field around each point, and the resulting surface is resampled
+   into a denser point set with normals.
+
+   The input is not modified; the output points are new points on the super-resolved surface.
+   Normals of the input must be oriented (consistently over the surface); they orient the output.
+   Points or normals with non-finite coordinates, and zero normals, are ignored (their count is in the
+   `report`).
+
+   \tparam ConcurrencyTag enables sequential versus parallel algorithm. Possible values are
+   `Sequential_tag`, `Parallel_tag` and `Parallel_if_available_tag`; parallelism uses OpenMP, with the
+   number of threads of `number_of_threads`. The output does not depend on the number of threads.
+   \tparam PointRange is a model of `ConstRange`. The value type of its iterator is the key type of the
+   named parameters `point_map` and `normal_map`.
+   \tparam OutputIterator type of the output iterator, whose value type is
+   `std::pair<geom_traits::Point_3, geom_traits::Vector_3>`.
+
+   \param points input point range
+   \param output iterator where the output points and their normals are written
+   \param np an optional sequence of named parameters among the ones listed below. The parameters of
+   this package come from `CGAL::Point_set_super_resolution::parameters` and must come first in the
+   chain; those of \cgal follow them.
+
+   \cgalNamedParamsBegin
+     \cgalParamNBegin{point_map}
+       \cgalParamDescription{a property map associating points to the elements of the point set `points`}
+       \cgalParamType{a model of `ReadablePropertyMap` whose value type is `geom_traits::Point_3`}
+       \cgalParamDefault{`CGAL::Identity_property_map<geom_traits::Point_3>`}
+     \cgalParamNEnd
+     \cgalParamNBegin{normal_map}
+       \cgalParamDescription{a property map associating oriented normals to the elements of `points`}
+       \cgalParamType{a model of `ReadablePropertyMap` whose value type is `geom_traits::Vector_3`}
+       \cgalParamExtra{required}
+     \cgalParamNEnd
+     \cgalParamNBegin{patch_radius}
+       \cgalParamDescription{the radius `r` of the patches: the neighbourhood of the quadric fits and
+                             the half-width of the descriptor grids. It sets the scale of the details
+                             that are compared: about one period of the repeated texture.}
+       \cgalParamType{floating scalar value}
+       \cgalParamDefault{`0`, meaning 3 times the average spacing (`CGAL::compute_average_spacing()`,
+                         6 neighbours)}
+     \cgalParamNEnd
+     \cgalParamNBegin{similarity_radius}
+       \cgalParamDescription{the radius `r_sim` of the similarity search: patches whose RMS height
+                             difference is at most `r_sim` are similar, with weight
+                             `exp(-d^2 / (2 r_sim^2))`}
+       \cgalParamType{floating scalar value}
+       \cgalParamDefault{`0`, meaning the median, over up to 1000 patches, of the distance of a patch to
+                         its 8th most similar patch}
+     \cgalParamNEnd
+     \cgalParamNBegin{number_of_low_resolution_bins}
+       \cgalParamDescription{the side `m_lr` of the low-resolution grid (`m_lr^2` bins)}
+       \cgalParamType{unsigned int}
+       \cgalParamDefault{`0`, meaning the square root of the mean number of points within the patch
+                         radius, in [3, 16] (paper, section 7.1)}
+     \cgalParamNEnd
+     \cgalParamNBegin{number_of_super_resolution_bins}
+       \cgalParamDescription{the side `m_sr` of the super-resolution grid}
+       \cgalParamType{unsigned int}
+       \cgalParamDefault{`0`, meaning `sqrt(K) m_lr` with `K` the mean sum of similarity weights (paper,
+                         section 7.1), clamped to [`m_lr`, `2 m_lr`]}
+     \cgalParamNEnd
+     \cgalParamNBegin{maximum_number_of_similar_patches}
+       \cgalParamDescription{at most this many similar patches, the most similar, enhance each patch;
+                             `0` super-resolves each patch from its own points only (a local fit)}
+       \cgalParamType{unsigned int}
+       \cgalParamDefault{`16`}
+     \cgalParamNEnd
+     \cgalParamNBegin{number_of_output_points}
+       \cgalParamDescription{the number of output points, reached exactly by sample elimination when the
+                             candidates are enough}
+       \cgalParamType{unsigned int}
+       \cgalParamDefault{`0`, meaning a Poisson-disk sampling of radius `d_sr = 2 r / m_sr`, the width of
+                         the super-resolution bins}
+     \cgalParamNEnd
+     \cgalParamNBegin{robust}
+       \cgalParamDescription{L1 fits (IRLS quadrics, weighted-median heights, robust projection) as in the
+                             paper; `false` uses least squares throughout}
+       \cgalParamType{Boolean}
+       \cgalParamDefault{`true`}
+     \cgalParamNEnd
+     \cgalParamNBegin{registration}
+       \cgalParamDescription{register each similar patch onto the query patch (in-plane shift and height
+                             offset, on the low-resolution grids) before lifting its points; not in the
+                             paper}
+       \cgalParamType{Boolean}
+       \cgalParamDefault{`true`}
+     \cgalParamNEnd
+     \cgalParamNBegin{number_of_threads}
+       \cgalParamDescription{threads used with `Parallel_tag`}
+       \cgalParamType{unsigned int}
+       \cgalParamDefault{`0`, meaning OpenMP's default (all cores)}
+     \cgalParamNEnd
+     \cgalParamNBegin{callback}
+       \cgalParamDescription{a mechanism to get feedback on the advancement of the algorithm while it's
+                             running and to interrupt it if needed}
+       \cgalParamType{an instance of `std::function<bool(double)>`.}
+       \cgalParamDefault{unused}
+       \cgalParamExtra{It is called regularly, from one thread, with the advancement (between 0. and 1.)
+                       as parameter. If it returns `false`, the algorithm stops as soon as possible and
+                       writes no point to `output`.}
+     \cgalParamNEnd
+     \cgalParamNBegin{report}
+       \cgalParamDescription{where to write what the call did: parameters used, counts, stage times}
+       \cgalParamType{`CGAL::Point_set_super_resolution::Super_resolution_report*`}
+       \cgalParamDefault{`nullptr`}
+     \cgalParamNEnd
+     \cgalParamNBegin{geom_traits}
+       \cgalParamDescription{an instance of a geometric traits class}
+       \cgalParamType{a model of `Kernel`}
+       \cgalParamDefault{a \cgal Kernel deduced from the point type, using `CGAL::Kernel_traits`}
+     \cgalParamNEnd
+   \cgalNamedParamsEnd
+
+   \return the output iterator past the last point written.
+
+   \throws CGAL::Point_set_super_resolution::Invalid_parameter if a parameter is out of range (the
+   message names it).
+   \throws CGAL::Point_set_super_resolution::Invalid_input if the points hold no surface to fit: fewer
+   than 10 valid points, all identical or collinear, or no patch radius holding enough points.
+*/
+template <typename ConcurrencyTag, typename PointRange, typename OutputIterator,
+          typename NamedParameters = parameters::Default_named_parameters>
+OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator output,
+                                       const NamedParameters& np = parameters::default_values())
+{
+  namespace PSR = Point_set_super_resolution;
+  using parameters::choose_parameter;
+  using parameters::get_parameter;
+
+  typedef Point_set_processing_3_np_helper<PointRange, NamedParameters> NP_helper;
+  typedef typename NP_helper::Const_point_map PointMap;
+  typedef typename NP_helper::Normal_map NormalMap;
+  typedef typename NP_helper::Geom_traits Kernel;
+  typedef typename Kernel::Point_3 Point;
+  typedef typename Kernel::Vector_3 Vector;
+
+  CGAL_static_assertion_msg(NP_helper::has_normal_map(),
+                            "Error: super_resolve_point_set() needs oriented normals: give a normal_map");
+
+  PointMap point_map = NP_helper::get_const_point_map(points, np);
+  NormalMap normal_map = NP_helper::get_normal_map(points, np);
+
+  // A parameter that is absent takes its automatic value (0 in the settings); one that is given must
+  // be valid, 0 included.
+  PSR::internal::Settings s;
+  auto given = [](auto tag_is_default) { return !decltype(tag_is_default)::value; };
+  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::patch_radius_t>()))
+  {
+    s.patch_radius = choose_parameter(get_parameter(np, PSR::internal_np::patch_radius), 0.);
+    if(!(s.patch_radius > 0) || !std::isfinite(s.patch_radius))
+      throw PSR::Invalid_parameter("patch_radius",
+                                   "must be a positive finite number, got " + std::to_string(s.patch_radius));
+  }
+  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::similarity_radius_t>()))
+  {
+    s.similarity_radius = choose_parameter(get_parameter(np, PSR::internal_np::similarity_radius), 0.);
+    if(!(s.similarity_radius > 0) || !std::isfinite(s.similarity_radius))
+      throw PSR::Invalid_parameter("similarity_radius",
+                                   "must be a positive finite number, got " + std::to_string(s.similarity_radius));
+  }
+  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::number_of_low_resolution_bins_t>()))
+  {
+    const long long v =
+        static_cast<long long>(choose_parameter(get_parameter(np, PSR::internal_np::number_of_low_resolution_bins), 0));
+    if(v < 2 || v > 64)
+      throw PSR::Invalid_parameter("number_of_low_resolution_bins",
+                                   "the grid side must be in [2, 64], got " + std::to_string(v));
+    s.lr_side = static_cast<int>(v);
+  }
+  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::number_of_super_resolution_bins_t>()))
+  {
+    const long long v = static_cast<long long>(
+        choose_parameter(get_parameter(np, PSR::internal_np::number_of_super_resolution_bins), 0));
+    if(v < 2 || v > 256)
+      throw PSR::Invalid_parameter("number_of_super_resolution_bins",
+                                   "the grid side must be in [2, 256], got " + std::to_string(v));
+    s.sr_side = static_cast<int>(v);
+  }
+  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::maximum_number_of_similar_patches_t>()))
+  {
+    const long long v = static_cast<long long>(
+        choose_parameter(get_parameter(np, PSR::internal_np::maximum_number_of_similar_patches), 16));
+    if(v < 0 || v > 4096)
+      throw PSR::Invalid_parameter("maximum_number_of_similar_patches",
+                                   "must be in [0, 4096], got " + std::to_string(v));
+    s.max_similar = static_cast<std::size_t>(v);
+  }
+  if(given(parameters::is_default_parameter<NamedParameters, internal_np::number_of_output_points_t>()))
+  {
+    const long long v =
+        static_cast<long long>(choose_parameter(get_parameter(np, internal_np::number_of_output_points), 0));
+    if(v < 0)
+      throw PSR::Invalid_parameter("number_of_output_points", "must not be negative, got " + std::to_string(v));
+    s.output_count = static_cast<std::size_t>(v);
+  }
+  s.robust = choose_parameter(get_parameter(np, PSR::internal_np::robust), true);
+  s.registration = choose_parameter(get_parameter(np, PSR::internal_np::registration), true);
+  {
+    const long long v =
+        static_cast<long long>(choose_parameter(get_parameter(np, PSR::internal_np::number_of_threads), 0));
+    if(v < 0 || v > 4096)
+      throw PSR::Invalid_parameter("number_of_threads", "must be in [0, 4096], got " + std::to_string(v));
+    s.threads = static_cast<int>(v);
+  }
+  PSR::Super_resolution_report* report_ptr = choose_parameter(get_parameter(np, PSR::internal_np::report),
+                                                              static_cast<PSR::Super_resolution_report*>(nullptr));
+  const std::function<bool(double)> callback =
+      choose_parameter(get_parameter(np, internal_np::callback), std::function<bool(double)>());
+  if(std::is_same<ConcurrencyTag, Sequential_tag>::value)
+    s.threads = 1;
+
+  std::vector<PSR::internal::Vec3> pts, nrm;
+  pts.reserve(points.size());
+  nrm.reserve(points.size());
+  for(const auto& e : points)
+  {
+    const Point& p = get(point_map, e);
+    const Vector& v = get(normal_map, e);
+    pts.emplace_back(CGAL::to_double(p.x()), CGAL::to_double(p.y()), CGAL::to_double(p.z()));
+    nrm.emplace_back(CGAL::to_double(v.x()), CGAL::to_double(v.y()), CGAL::to_double(v.z()));
+  }
+  PSR::Super_resolution_report local_report;
+  PSR::Super_resolution_report& report = report_ptr ? *report_ptr : local_report;
+  std::vector<PSR::internal::Vec3> out_p, out_n;
+  if(!PSR::internal::super_resolve(pts, nrm, s, callback, report, out_p, out_n))
+    return output;
+  for(std::size_t i = 0; i < out_p.size(); ++i)
+    *output++ = std::make_pair(Point(out_p[i].x(), out_p[i].y(), out_p[i].z()),
+                               Vector(out_n[i].x(), out_n[i].y(), out_n[i].z()));
+  return output;
+}
+
+} // namespace CGAL
+
+#endif // CGAL_SUPER_RESOLVE_POINT_SET_H
