@@ -1,0 +1,234 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// super_resolution_benchmark: the evaluation protocol of doc/evaluation.md, printed as markdown tables.
+//
+//   super_resolution_benchmark [--quick] [--table1] [--shapes] [--ablation]
+//                              [--shape NAME] [--points N] [--seed S] [--threads T] [--period P]
+//
+// Without a table option it prints all of them.
+
+#include "psr/evaluation.h"
+#include "psr/qsr.h"
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace
+{
+
+struct Config
+{
+  bool quick = false;
+  std::size_t points = 30000; ///< input points (the truth has 10 times more)
+  std::uint64_t seed = 1;
+  int threads = 0;
+  double period_in_spacings = 4; ///< texture period, in input spacings
+  std::string shape = "bumpy-sphere";
+  psr::Qsr_options qsr; ///< base options of every QSR run (grid sides, radii)
+};
+
+struct Case
+{
+  std::unique_ptr<psr::Shape> shape;
+  psr::Oriented_points truth, input;
+  double diagonal = 0, spacing = 0;
+};
+
+/// A shape whose texture period is `period_in_spacings` input spacings and whose amplitude is a third
+/// of a spacing, sampled and degraded by the protocol.
+Case make_case(const std::string& name, std::size_t input_points, double period_in_spacings, double noise,
+               std::uint64_t seed)
+{
+  Case c;
+  // the spacing of input_points on the shape's area
+  auto probe = psr::make_shape(name, 0.1, 0.);
+  const double spacing = std::sqrt(probe->area() / double(input_points));
+  c.shape = psr::make_shape(name, period_in_spacings * spacing, name == "smooth-torus" ? 0. : spacing / 3.);
+  c.spacing = spacing;
+  c.diagonal = c.shape->diagonal();
+  c.truth = c.shape->sample(10 * input_points, seed);
+  psr::Degradation d;
+  d.keep_fraction = 0.1;
+  d.noise_fraction = noise;
+  d.seed = seed + 1;
+  c.input = psr::degrade(c.truth, c.diagonal, d);
+  return c;
+}
+
+struct Row
+{
+  std::string method;
+  psr::Metrics m;
+  double seconds = 0;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0)
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Row run_method(const std::string& method, const Case& c, std::size_t output_size, const Config& cfg,
+               psr::Report* report = nullptr)
+{
+  Row r;
+  r.method = method;
+  const auto t0 = std::chrono::steady_clock::now();
+  psr::Oriented_points out;
+  if(method == "input")
+    out = c.input;
+  else if(method == "local fit")
+    out = psr::local_fit_upsample(c.input, output_size);
+  else
+  {
+    psr::Qsr_options o = cfg.qsr;
+    o.threads = cfg.threads;
+    o.output_size = output_size;
+    if(method == "QSR (patch alone)")
+      o.max_similar = 0;
+    else if(method == "QSR (no registration)")
+      o.registration = false;
+    else if(method == "QSR (least squares)")
+      o.robust = false;
+    out = psr::super_resolve(c.input, o, report);
+  }
+  r.seconds = method == "input" ? 0 : seconds_since(t0);
+  r.m = psr::measure(out, c.truth, [&](const psr::Vec3& q) { return c.shape->distance(q); });
+  return r;
+}
+
+void print_rows(const std::vector<Row>& rows, double diagonal)
+{
+  std::printf(
+      "| method | coverage | coverage / diag | accuracy | accuracy / diag | p99 | normal error (deg) | points | "
+      "seconds |\n|---|---|---|---|---|---|---|---|---|\n");
+  for(const Row& r : rows)
+    std::printf("| %s | %.3g | %.3g%% | %.3g | %.3g%% | %.3g | %.1f | %zu | %.2f |\n", r.method.c_str(), r.m.coverage,
+                100 * r.m.coverage / diagonal, r.m.accuracy, 100 * r.m.accuracy / diagonal, r.m.p99,
+                r.m.mean_normal_error_deg, r.m.size, r.seconds);
+  std::fflush(stdout);
+}
+
+std::vector<Row> compare(const Case& c, const std::vector<std::string>& methods, const Config& cfg,
+                         std::size_t output_size)
+{
+  std::vector<Row> rows;
+  rows.push_back(run_method("input", c, 0, cfg));
+  for(const std::string& m : methods)
+    rows.push_back(run_method(m, c, output_size, cfg));
+  return rows;
+}
+
+void table1(const Config& cfg)
+{
+  std::printf("\n## Table 1: %s, %zu input points (10%% of the truth), texture period %.1f input spacings, "
+              "output 4x\n",
+              cfg.shape.c_str(), cfg.points, cfg.period_in_spacings);
+  for(double noise : {0.0001, 0.001, 0.005})
+  {
+    Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, noise, cfg.seed);
+    std::printf("\n### noise %.2f%% of the diagonal (diagonal %.3g, input spacing %.3g)\n\n", 100 * noise, c.diagonal,
+                c.spacing);
+    print_rows(compare(c, {"QSR", "local fit"}, cfg, 4 * c.input.size()), c.diagonal);
+  }
+}
+
+void ablation(const Config& cfg)
+{
+  std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n\n",
+              cfg.shape.c_str(), cfg.points, cfg.period_in_spacings);
+  Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
+  print_rows(compare(c, {"QSR", "QSR (patch alone)", "QSR (no registration)", "QSR (least squares)", "local fit"}, cfg,
+                     4 * c.input.size()),
+             c.diagonal);
+}
+
+void shapes_table(const Config& cfg)
+{
+  std::printf("\n## Every shape: %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n", cfg.points,
+              cfg.period_in_spacings);
+  for(const std::string& name : psr::shape_names())
+  {
+    Case c = make_case(name, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
+    std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
+    print_rows(compare(c, {"QSR", "QSR (patch alone)", "local fit"}, cfg, 4 * c.input.size()), c.diagonal);
+  }
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  Config cfg;
+  bool t1 = false, ts = false, ta = false;
+  for(int i = 1; i < argc; ++i)
+  {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string
+    {
+      if(i + 1 >= argc)
+      {
+        std::cerr << "super_resolution_benchmark: option " << a << " expects a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if(a == "--quick")
+      cfg.quick = true;
+    else if(a == "--table1")
+      t1 = true;
+    else if(a == "--shapes")
+      ts = true;
+    else if(a == "--ablation")
+      ta = true;
+    else if(a == "--shape")
+      cfg.shape = value();
+    else if(a == "--points")
+      cfg.points = std::stoul(value());
+    else if(a == "--seed")
+      cfg.seed = std::stoull(value());
+    else if(a == "--threads")
+      cfg.threads = std::stoi(value());
+    else if(a == "--sr-bins")
+      cfg.qsr.sr_bins = std::stoul(value());
+    else if(a == "--lr-bins")
+      cfg.qsr.lr_bins = std::stoul(value());
+    else if(a == "--max-similar")
+      cfg.qsr.max_similar = std::stoul(value());
+    else if(a == "--patch-radius")
+      cfg.qsr.patch_radius = std::stod(value());
+    else if(a == "--similarity-radius")
+      cfg.qsr.similarity_radius = std::stod(value());
+    else if(a == "--period")
+      cfg.period_in_spacings = std::stod(value());
+    else
+    {
+      std::cerr << "super_resolution_benchmark: unknown option '" << a << "'\n";
+      return 2;
+    }
+  }
+  if(cfg.quick)
+    cfg.points = std::min<std::size_t>(cfg.points, 4000);
+  if(!t1 && !ts && !ta)
+    t1 = ts = ta = true;
+  try
+  {
+    if(ta)
+      ablation(cfg);
+    if(t1)
+      table1(cfg);
+    if(ts)
+      shapes_table(cfg);
+  }
+  catch(const std::exception& e)
+  {
+    std::cerr << "super_resolution_benchmark: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,44 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+
+#include "psr/qsr.h"
+
+#include <CGAL/super_resolve_point_set.h>
+
+namespace psr
+{
+
+Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o, Report* report)
+{
+  namespace PSRI = CGAL::Point_set_super_resolution::internal;
+  std::vector<PSRI::Vec3> pts, nrm, out_p, out_n;
+  pts.reserve(input.size());
+  nrm.reserve(input.size());
+  for(const Oriented_point& p : input)
+  {
+    pts.push_back(p.p);
+    nrm.push_back(p.n);
+  }
+  // the same entry point as CGAL::super_resolve_point_set(), where 0 selects the automatic value
+  PSRI::Settings s;
+  s.patch_radius = o.patch_radius;
+  s.similarity_radius = o.similarity_radius;
+  s.lr_side = static_cast<int>(o.lr_bins);
+  s.sr_side = static_cast<int>(o.sr_bins);
+  s.max_similar = o.max_similar;
+  s.output_count = o.output_size;
+  s.robust = o.robust;
+  s.registration = o.registration;
+  s.threads = o.threads;
+  Report local;
+  Report& r = report ? *report : local;
+  Oriented_points result;
+  if(!PSRI::super_resolve(pts, nrm, s, o.callback, r, out_p, out_n))
+    return result;
+  result.reserve(out_p.size());
+  for(std::size_t i = 0; i < out_p.size(); ++i)
+    result.push_back(Oriented_point{out_p[i], out_n[i]});
+  return result;
+}
+
+} // namespace psr

@@ -1,0 +1,39 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// CGAL::super_resolve_point_set() compiled once, for the tool, the benchmark and the tests.
+
+#ifndef PSR_QSR_H
+#define PSR_QSR_H
+
+#include "psr/shapes.h"
+
+#include <CGAL/Point_set_super_resolution/parameters.h>
+
+#include <functional>
+
+namespace psr
+{
+
+struct Qsr_options
+{
+  double patch_radius = 0;      ///< 0: default
+  double similarity_radius = 0; ///< 0: default
+  unsigned int lr_bins = 0;     ///< grid side, 0: default
+  unsigned int sr_bins = 0;     ///< grid side, 0: default
+  unsigned int max_similar = 16;
+  std::size_t output_size = 0; ///< 0: natural density
+  bool robust = true;
+  bool registration = true;
+  int threads = 0; ///< 0: all cores
+  std::function<bool(double)> callback;
+};
+
+typedef CGAL::Point_set_super_resolution::Super_resolution_report Report;
+
+/// Runs QSR on `input`; throws CGAL::Point_set_super_resolution::Super_resolution_error on bad input.
+Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& options, Report* report = nullptr);
+
+} // namespace psr
+
+#endif

@@ -1,0 +1,84 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Ground-truth surfaces with oriented normals and a known distance function, sampled at any count.
+// Each is a parametric surface X(s, t) = B(s, t) + h(s, t) N_B(s, t): a base shape carrying an optional
+// repeated displacement h (the geometric texture).
+
+#ifndef PSR_SHAPES_H
+#define PSR_SHAPES_H
+
+#include <Eigen/Dense>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace psr
+{
+
+typedef Eigen::Vector3d Vec3;
+
+struct Oriented_point
+{
+  Vec3 p, n;
+};
+typedef std::vector<Oriented_point> Oriented_points;
+
+/// A parametric surface over [s0, s1] x [t0, t1] (periodic in s and/or t when said).
+class Shape
+{
+public:
+  virtual ~Shape();
+  virtual std::string name() const = 0;
+  /// position on the surface at parameters (s, t)
+  virtual Vec3 position(double s, double t) const = 0;
+  double s0 = 0, s1 = 1, t0 = 0, t1 = 1;
+  bool periodic_s = false, periodic_t = false;
+  /// the period of the texture in units of length (0: no texture); used to choose sampling densities
+  double texture_period = 0;
+  double texture_amplitude = 0;
+
+  /// unit normal at (s, t), from the derivatives (orientation: the base shape's outside / +z)
+  Vec3 normal(double s, double t) const;
+  /// area element |X_s x X_t|
+  double area_element(double s, double t) const;
+  /// `count` points uniformly distributed by area, with normals; deterministic for a seed
+  Oriented_points sample(std::size_t count, std::uint64_t seed) const;
+  /// distance from q to the surface (exact up to numerical precision)
+  double distance(const Vec3& q) const;
+  /// surface area, bounding-box diagonal
+  double area() const;
+  double diagonal() const;
+
+  struct Distance_index;
+
+protected:
+  void wrap(double& s, double& t) const;
+
+private:
+  mutable std::shared_ptr<Distance_index> m_index;
+  const Distance_index& index() const;
+};
+
+/// z = A sin(2 pi x / period) over the square [0, side]^2 (a sweep surface, the paper's Figure 11)
+std::unique_ptr<Shape> make_sinusoid_plane(double side, double period, double amplitude);
+/// a cylinder of radius R and height H whose radius varies as R + A sin(2 pi z / period) (Figure 11)
+std::unique_ptr<Shape> make_sinusoid_cylinder(double radius, double height, double period, double amplitude);
+/// a sphere of radius R with an egg-crate bump texture A cos(w x) cos(w y) cos(w z), w = 2 pi / period
+std::unique_ptr<Shape> make_bumpy_sphere(double radius, double period, double amplitude);
+/// a torus (radii R > a) knurled with A sin(n_u u) sin(n_v v), integer counts closest to the period
+std::unique_ptr<Shape> make_knurled_torus(double R, double a, double period, double amplitude);
+/// a smooth torus without texture
+std::unique_ptr<Shape> make_smooth_torus(double R, double a);
+
+/// Every generator by name: sinusoid-plane, sinusoid-cylinder, bumpy-sphere, knurled-torus, smooth-torus.
+/// Sizes are set so that each shape has a diagonal of about 2 and its texture a period of `period`.
+std::unique_ptr<Shape> make_shape(const std::string& name, double period, double amplitude);
+std::vector<std::string> shape_names();
+
+} // namespace psr
+
+#endif

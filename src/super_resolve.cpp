@@ -1,0 +1,226 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// super_resolve: the command-line tool.
+
+#include "psr/evaluation.h"
+#include "psr/io.h"
+#include "psr/qsr.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+namespace
+{
+
+const char* usage = "usage: super_resolve INPUT -o OUTPUT [options]\n"
+                    "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing\n"
+                    "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
+                    "options:\n"
+                    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
+                    "  --similarity-radius S  similarity radius (default: from the data)\n"
+                    "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
+                    "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
+                    "  --max-similar K        similar patches per patch (default 16; 0: local fit only)\n"
+                    "  --output-size N        exact number of output points (default: natural density)\n"
+                    "  --threads T            threads (default: all cores)\n"
+                    "  --no-robust            least squares instead of L1 fits\n"
+                    "  --no-registration      lift similar patches without registering them\n"
+                    "  --quiet                print nothing but errors\n"
+                    "  -h, --help             this help\n";
+
+std::atomic<bool> interrupted{false};
+extern "C" void on_signal(int)
+{
+  interrupted.store(true);
+}
+
+struct Usage_error : std::runtime_error
+{
+  using std::runtime_error::runtime_error;
+};
+
+double parse_double(const std::string& opt, const std::string& v)
+{
+  std::istringstream s(v);
+  double x;
+  if(!(s >> x) || !s.eof())
+    throw Usage_error("option " + opt + " expects a number, got '" + v + "'");
+  return x;
+}
+
+long long parse_int(const std::string& opt, const std::string& v, long long lo, long long hi)
+{
+  std::istringstream s(v);
+  long long x;
+  if(!(s >> x) || !s.eof() || x < lo || x > hi)
+    throw Usage_error("option " + opt + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                      "], got '" + v + "'");
+  return x;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  std::string input, output;
+  psr::Qsr_options o;
+  bool quiet = false;
+  try
+  {
+    for(int i = 1; i < argc; ++i)
+    {
+      const std::string a = argv[i];
+      auto value = [&]() -> std::string
+      {
+        if(i + 1 >= argc)
+          throw Usage_error("option " + a + " expects a value");
+        return argv[++i];
+      };
+      if(a == "-h" || a == "--help")
+      {
+        std::cout << usage;
+        return 0;
+      }
+      else if(a == "-o" || a == "--output")
+        output = value();
+      else if(a == "--patch-radius")
+        o.patch_radius = parse_double(a, value());
+      else if(a == "--similarity-radius")
+        o.similarity_radius = parse_double(a, value());
+      else if(a == "--lr-bins")
+        o.lr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
+      else if(a == "--sr-bins")
+        o.sr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 256));
+      else if(a == "--max-similar")
+        o.max_similar = static_cast<unsigned int>(parse_int(a, value(), 0, 4096));
+      else if(a == "--output-size")
+        o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
+      else if(a == "--threads")
+        o.threads = static_cast<int>(parse_int(a, value(), 1, 1024));
+      else if(a == "--no-robust")
+        o.robust = false;
+      else if(a == "--no-registration")
+        o.registration = false;
+      else if(a == "--quiet")
+        quiet = true;
+      else if(!a.empty() && a[0] == '-')
+        throw Usage_error("unknown option '" + a + "'");
+      else if(input.empty())
+        input = a;
+      else
+        throw Usage_error("unexpected argument '" + a + "'");
+    }
+    if(input.empty())
+      throw Usage_error("no input file");
+    if(output.empty())
+      throw Usage_error("no output file (-o OUTPUT)");
+    if(o.patch_radius < 0 || o.similarity_radius < 0)
+      throw Usage_error("radii must be positive");
+    const std::string ext = psr::extension(output);
+    if(ext != ".xyz" && ext != ".ply")
+      throw Usage_error("output '" + output + "' must end in .xyz or .ply");
+  }
+  catch(const Usage_error& e)
+  {
+    std::cerr << "super_resolve: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const bool tty = !quiet && ::isatty(2);
+  try
+  {
+    const auto t0 = std::chrono::steady_clock::now();
+    psr::Read_result in = psr::read_point_set(input);
+    if(in.points.empty())
+      throw psr::File_error("'" + input + "' holds no point");
+    if(!quiet)
+    {
+      std::cout << "read " << in.points.size() << " points from " << input
+                << (in.has_normals ? " (with normals)" : " (no normals)") << "\n";
+      if(in.skipped_lines)
+        std::cout << "warning: skipped " << in.skipped_lines << " unreadable lines\n";
+    }
+    if(!in.has_normals)
+    {
+      if(in.points.size() < 20)
+        throw psr::File_error("'" + input + "' has too few points (" + std::to_string(in.points.size()) +
+                              ") to estimate normals");
+      psr::estimate_normals(in.points, 18);
+      const std::size_t unoriented = psr::orient_normals_mst(in.points, 18);
+      if(!quiet)
+        std::cout << "estimated normals by jet fitting (18 neighbours) and oriented them by MST"
+                  << (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string())
+                  << "\n";
+    }
+    int last_percent = -1;
+    o.callback = [&](double f)
+    {
+      if(tty)
+      {
+        const int pc = static_cast<int>(f * 100);
+        if(pc != last_percent)
+        {
+          last_percent = pc;
+          std::fprintf(stderr, "\r%3d%%", pc);
+          std::fflush(stderr);
+        }
+      }
+      return !interrupted.load();
+    };
+    psr::Report report;
+    psr::Oriented_points out = psr::super_resolve(in.points, o, &report);
+    if(tty)
+      std::fprintf(stderr, "\r    \r");
+    if(report.cancelled || interrupted.load())
+    {
+      std::cerr << "super_resolve: interrupted, no output written\n";
+      return 130;
+    }
+    if(out.empty())
+      throw psr::File_error("the super-resolution produced no point");
+    psr::write_point_set(output, out);
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if(!quiet)
+    {
+      std::cout << "parameters: patch_radius " << report.patch_radius << " (average spacing " << report.average_spacing
+                << "), similarity_radius " << report.similarity_radius << ", bins "
+                << report.number_of_low_resolution_bins << "x" << report.number_of_low_resolution_bins << " -> "
+                << report.number_of_super_resolution_bins << "x" << report.number_of_super_resolution_bins
+                << ", at most " << report.maximum_number_of_similar_patches << " similar patches"
+                << (report.robust ? ", robust" : ", least squares") << (report.registration ? ", registered" : "")
+                << ", " << report.number_of_threads << " threads\n";
+      if(report.number_of_dropped_points)
+        std::cout << "warning: ignored " << report.number_of_dropped_points
+                  << " points with non-finite coordinates or zero normals\n";
+      std::cout << "patches: " << report.number_of_patches
+                << ", similar patches per patch: " << report.mean_number_of_similar_patches
+                << " (weight sum K = " << report.mean_similarity_weight_sum
+                << "), candidates: " << report.number_of_candidates << "\n";
+      std::cout << "stages:";
+      for(const auto& st : report.stage_seconds)
+        std::cout << " " << st.first << " " << st.second << " s;";
+      std::cout << "\n";
+      std::cout << "wrote " << out.size() << " points to " << output << " (" << in.points.size() << " -> " << out.size()
+                << ", x" << double(out.size()) / double(in.points.size()) << ") in " << total << " s\n";
+    }
+    return 0;
+  }
+  catch(const std::exception& e)
+  {
+    if(tty)
+      std::fprintf(stderr, "\r    \r");
+    std::cerr << "super_resolve: " << e.what() << "\n";
+    return 1;
+  }
+}
