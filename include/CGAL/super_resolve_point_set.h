@@ -176,7 +176,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   stage_done("frames and descriptors");
 
   // stage 3: similar patches
-  progress.begin_stage(0.25, 0.25);
+  progress.begin_stage(0.25, 0.05);
   const std::vector<const Patch_set*> sources{&patches};
   Descriptor_index dindex(sources);
   if(s.similarity_radius == 0)
@@ -209,6 +209,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   }
   report.similarity_radius = s.similarity_radius;
   stage_done("similarity radius");
+  progress.begin_stage(0.3, 0.2);
   std::vector<std::vector<Match>> matches(n);
   std::vector<double> weight_sum(n, 0.);
   parallel_for(n, threads, progress,

@@ -129,8 +129,10 @@ struct Super_resolved_surface
       }
       if(ws.proj.empty())
         return ok;
-      // IRLS for the weighted L1 (geometric median) combination
+      // IRLS for the robust combination: Huber weights, L1 beyond `huber`, so that a patch that
+      // disagrees is rejected and agreeing patches average
       ws.w = ws.w0;
+      const double huber = 0.25 * grid.bin_width;
       Vec3 m = Vec3::Zero();
       for(int it = 0; it < 6; ++it)
       {
@@ -143,7 +145,7 @@ struct Super_resolved_surface
         }
         m = s / sw;
         for(std::size_t t = 0; t < ws.proj.size(); ++t)
-          ws.w[t] = ws.w0[t] / std::max((ws.proj[t] - m).norm(), eps);
+          ws.w[t] = ws.w0[t] * std::min(1., huber / std::max((ws.proj[t] - m).norm(), eps));
       }
       q = m;
       if(last)

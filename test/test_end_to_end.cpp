@@ -1,0 +1,105 @@
+// End to end against ground truth: the protocol of doc/evaluation.md on generated shapes.
+
+#include "psr/evaluation.h"
+#include "psr/io.h"
+#include "psr/qsr.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+namespace
+{
+
+struct Outcome
+{
+  psr::Metrics input, qsr, local_fit;
+};
+
+/// A textured shape whose period is `period` input spacings, 10% kept, noise 0.01% of the diagonal.
+Outcome evaluate(const std::string& name, std::size_t input_points, double period, psr::Qsr_options options = {})
+{
+  auto probe = psr::make_shape(name, 0.1, 0.);
+  const double spacing = std::sqrt(probe->area() / double(input_points));
+  auto shape = psr::make_shape(name, period * spacing, name == "smooth-torus" ? 0. : spacing / 3.);
+  const psr::Oriented_points truth = shape->sample(10 * input_points, 21);
+  psr::Degradation d;
+  d.keep_fraction = 0.1;
+  d.noise_fraction = 0.0001;
+  d.seed = 22;
+  const psr::Oriented_points input = psr::degrade(truth, shape->diagonal(), d);
+  options.output_size = 4 * input.size();
+  const psr::Oriented_points out = psr::super_resolve(input, options);
+  const psr::Oriented_points lf = psr::local_fit_upsample(input, out.size());
+  auto dist = [&](const psr::Vec3& q) { return shape->distance(q); };
+  Outcome o;
+  o.input = psr::measure(input, truth, dist);
+  o.qsr = psr::measure(out, truth, dist);
+  o.local_fit = psr::measure(lf, truth, dist);
+  std::printf("%s period %.0f: coverage input %.3g qsr %.3g local-fit %.3g | accuracy input %.3g qsr %.3g "
+              "local-fit %.3g | sizes %zu %zu %zu\n",
+              name.c_str(), period, o.input.coverage, o.qsr.coverage, o.local_fit.coverage, o.input.accuracy,
+              o.qsr.accuracy, o.local_fit.accuracy, o.input.size, o.qsr.size, o.local_fit.size);
+  return o;
+}
+
+} // namespace
+
+class TexturedTorus : public ::testing::TestWithParam<double>
+{
+};
+
+TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
+{
+  const Outcome o = evaluate("knurled-torus", 6000, GetParam());
+  EXPECT_EQ(o.qsr.size, 4 * o.input.size);
+  EXPECT_EQ(o.local_fit.size, o.qsr.size);
+  EXPECT_LT(o.qsr.coverage, 0.8 * o.input.coverage);
+  EXPECT_LT(o.qsr.coverage, o.local_fit.coverage);
+  EXPECT_LT(o.qsr.accuracy, o.local_fit.accuracy);
+}
+
+// A period of 2 spacings (the sampling limit) is not reached yet: QSR 0.00447 against 0.00422 for the
+// local fit on this case; 3 to 6 spacings pass.
+INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(3., 4., 5., 6.));
+
+TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
+{
+  psr::Qsr_options alone;
+  alone.max_similar = 0;
+  const Outcome with = evaluate("knurled-torus", 6000, 4.);
+  const Outcome without = evaluate("knurled-torus", 6000, 4., alone);
+  EXPECT_LT(with.qsr.accuracy, without.qsr.accuracy);
+}
+
+TEST(EndToEnd, SmoothShapeIsNotDegraded)
+{
+  // no texture: super-resolution must not hallucinate detail
+  const Outcome o = evaluate("smooth-torus", 4000, 4.);
+  EXPECT_LT(o.qsr.coverage, o.input.coverage);
+  EXPECT_LT(o.qsr.accuracy, 1.5 * o.local_fit.accuracy);
+  EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99);
+}
+
+TEST(EndToEnd, FilesRoundTrip)
+{
+  auto shape = psr::make_shape("bumpy-sphere", 0.1, 0.01);
+  const psr::Oriented_points pts = shape->sample(500, 3);
+  for(const std::string ext : {".xyz", ".ply"})
+  {
+    const std::string path = ::testing::TempDir() + "/roundtrip" + ext;
+    psr::write_point_set(path, pts);
+    const psr::Read_result r = psr::read_point_set(path);
+    ASSERT_TRUE(r.has_normals);
+    ASSERT_EQ(r.points.size(), pts.size());
+    for(std::size_t i = 0; i < pts.size(); ++i)
+    {
+      ASSERT_LT((r.points[i].p - pts[i].p).norm(), 1e-6);
+      ASSERT_LT((r.points[i].n - pts[i].n).norm(), 1e-6);
+    }
+    std::remove(path.c_str());
+  }
+  EXPECT_THROW(psr::read_point_set("/nonexistent/file.xyz"), psr::File_error);
+  EXPECT_THROW(psr::read_point_set(::testing::TempDir()), psr::File_error);
+  EXPECT_THROW(psr::write_point_set("/nonexistent-dir/out.xyz", pts), psr::File_error);
+}

@@ -1,0 +1,201 @@
+// The public function: named parameters, errors, cancellation, determinism.
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/property_map.h>
+#include <CGAL/super_resolve_point_set.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace
+{
+typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
+typedef std::pair<K::Point_3, K::Vector_3> PN;
+namespace PSR = CGAL::Point_set_super_resolution;
+const double pi = 3.14159265358979323846;
+
+std::vector<PN> bumpy_sphere(std::size_t n, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> G(0, 1);
+  std::vector<PN> v;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    K::Vector_3 d(G(rng), G(rng), G(rng));
+    d = d / std::sqrt(d.squared_length());
+    const double r = 1. + 0.01 * std::cos(20 * d.x()) * std::cos(20 * d.y()) * std::cos(20 * d.z());
+    v.emplace_back(CGAL::ORIGIN + r * d, d);
+  }
+  return v;
+}
+
+template <typename NP> std::vector<PN> run(const std::vector<PN>& in, const NP& np)
+{
+  std::vector<PN> out;
+  CGAL::super_resolve_point_set<CGAL::Parallel_tag>(in, std::back_inserter(out), np);
+  return out;
+}
+
+auto maps()
+{
+  return PSR::parameters::default_values();
+}
+
+#define EXPECT_INVALID_PARAMETER(expr, name)                                                                           \
+  try                                                                                                                  \
+  {                                                                                                                    \
+    expr;                                                                                                              \
+    ADD_FAILURE() << "no exception for " << name;                                                                      \
+  }                                                                                                                    \
+  catch(const PSR::Invalid_parameter& e)                                                                               \
+  {                                                                                                                    \
+    EXPECT_EQ(e.parameter(), name);                                                                                    \
+    EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();                                        \
+  }
+
+#define EXPECT_INVALID_INPUT(expr)                                                                                     \
+  try                                                                                                                  \
+  {                                                                                                                    \
+    expr;                                                                                                              \
+    ADD_FAILURE() << "no exception";                                                                                   \
+  }                                                                                                                    \
+  catch(const PSR::Invalid_input& e)                                                                                   \
+  {                                                                                                                    \
+    EXPECT_NE(std::string(e.what()).find("invalid input"), std::string::npos);                                         \
+  }
+
+const CGAL::First_of_pair_property_map<PN> pm;
+const CGAL::Second_of_pair_property_map<PN> nm;
+} // namespace
+
+TEST(Interface, InvalidParametersNameThemselves)
+{
+  const auto in = bumpy_sphere(2000, 1);
+  EXPECT_INVALID_PARAMETER(run(in, PSR::parameters::patch_radius(-1.).point_map(pm).normal_map(nm)), "patch_radius");
+  EXPECT_INVALID_PARAMETER(run(in, PSR::parameters::patch_radius(0.).point_map(pm).normal_map(nm)), "patch_radius");
+  EXPECT_INVALID_PARAMETER(
+      run(in,
+          PSR::parameters::similarity_radius(std::numeric_limits<double>::quiet_NaN()).point_map(pm).normal_map(nm)),
+      "similarity_radius");
+  EXPECT_INVALID_PARAMETER(run(in, PSR::parameters::number_of_low_resolution_bins(0).point_map(pm).normal_map(nm)),
+                           "number_of_low_resolution_bins");
+  EXPECT_INVALID_PARAMETER(run(in, PSR::parameters::number_of_super_resolution_bins(1).point_map(pm).normal_map(nm)),
+                           "number_of_super_resolution_bins");
+  EXPECT_INVALID_PARAMETER(
+      run(in,
+          PSR::parameters::number_of_low_resolution_bins(8).number_of_super_resolution_bins(4).point_map(pm).normal_map(
+              nm)),
+      "number_of_super_resolution_bins");
+  EXPECT_INVALID_PARAMETER(run(in, maps().point_map(pm).normal_map(nm).number_of_output_points(-5)),
+                           "number_of_output_points");
+}
+
+TEST(Interface, InputsWithoutASurfaceAreRefused)
+{
+  const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
+  EXPECT_INVALID_INPUT(run(std::vector<PN>(), np));
+  EXPECT_INVALID_INPUT(run(std::vector<PN>(1, PN(K::Point_3(0, 0, 0), K::Vector_3(0, 0, 1))), np));
+  EXPECT_INVALID_INPUT(run(bumpy_sphere(5, 2), np));
+  EXPECT_INVALID_INPUT(run(std::vector<PN>(100, PN(K::Point_3(1, 2, 3), K::Vector_3(0, 0, 1))), np));
+  std::vector<PN> line;
+  for(int i = 0; i < 200; ++i)
+    line.emplace_back(K::Point_3(0.01 * i, 0.02 * i, 0), K::Vector_3(0, 0, 1));
+  EXPECT_INVALID_INPUT(run(line, np));
+  // zero or non-finite normals are dropped: all of them leaves nothing
+  std::vector<PN> zero = bumpy_sphere(500, 3);
+  for(PN& p : zero)
+    p.second = K::Vector_3(0, 0, 0);
+  EXPECT_INVALID_INPUT(run(zero, np));
+  // a patch radius far below the spacing leaves no patch
+  EXPECT_INVALID_INPUT(run(bumpy_sphere(2000, 4), PSR::parameters::patch_radius(1e-6).point_map(pm).normal_map(nm)));
+}
+
+TEST(Interface, ReportAndOrientedOutput)
+{
+  const auto in = bumpy_sphere(3000, 5);
+  PSR::Super_resolution_report report;
+  std::vector<PN> bad = in;
+  bad[7].first = K::Point_3(std::numeric_limits<double>::quiet_NaN(), 0, 0);
+  bad[9].second = K::Vector_3(0, 0, 0);
+  const auto out =
+      run(bad, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(9000));
+  EXPECT_EQ(out.size(), 9000u);
+  EXPECT_EQ(report.number_of_dropped_points, 2u);
+  EXPECT_EQ(report.number_of_output_points, 9000u);
+  EXPECT_GT(report.patch_radius, 0);
+  EXPECT_GE(report.number_of_super_resolution_bins, report.number_of_low_resolution_bins);
+  EXPECT_FALSE(report.cancelled);
+  for(const PN& p : out)
+  {
+    const K::Vector_3 radial = p.first - CGAL::ORIGIN;
+    ASSERT_GT(p.second * radial, 0.5 * std::sqrt(radial.squared_length())) << "normal not oriented outwards";
+    ASSERT_NEAR(std::sqrt(radial.squared_length()), 1., 0.05);
+  }
+}
+
+TEST(Interface, CancellationWritesNothing)
+{
+  const auto in = bumpy_sphere(3000, 6);
+  PSR::Super_resolution_report report;
+  int calls = 0;
+  const auto out =
+      run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(std::function<bool(double)>(
+                  [&](double f)
+                  {
+                    ++calls;
+                    return f < 0.3;
+                  })));
+  EXPECT_TRUE(out.empty());
+  EXPECT_TRUE(report.cancelled);
+  EXPECT_GT(calls, 0);
+}
+
+TEST(Interface, ProgressIsMonotoneAndReachesOne)
+{
+  const auto in = bumpy_sphere(2000, 7);
+  std::vector<double> seen;
+  run(in, PSR::parameters::default_values().point_map(pm).normal_map(nm).callback(std::function<bool(double)>(
+              [&](double f)
+              {
+                seen.push_back(f);
+                return true;
+              })));
+  ASSERT_FALSE(seen.empty());
+  for(std::size_t i = 1; i < seen.size(); ++i)
+    EXPECT_GE(seen[i], seen[i - 1] - 1e-12);
+  EXPECT_DOUBLE_EQ(seen.back(), 1.);
+}
+
+TEST(Interface, IdenticalForOneAndTwoThreadsAndSequential)
+{
+  const auto in = bumpy_sphere(4000, 8);
+  const auto a = run(in, PSR::parameters::number_of_threads(1).point_map(pm).normal_map(nm));
+  const auto b = run(in, PSR::parameters::number_of_threads(2).point_map(pm).normal_map(nm));
+  const auto c = run(in, PSR::parameters::number_of_threads(2).point_map(pm).normal_map(nm));
+  std::vector<PN> d;
+  CGAL::super_resolve_point_set<CGAL::Sequential_tag>(in, std::back_inserter(d),
+                                                      PSR::parameters::default_values().point_map(pm).normal_map(nm));
+  ASSERT_FALSE(a.empty());
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.size(), d.size());
+  for(std::size_t i = 0; i < a.size(); ++i)
+  {
+    ASSERT_EQ(a[i].first, b[i].first) << i;
+    ASSERT_EQ(a[i].second, b[i].second) << i;
+    ASSERT_EQ(b[i].first, c[i].first) << i;
+    ASSERT_EQ(a[i].first, d[i].first) << i;
+  }
+}
+
+TEST(Interface, InputIsNotModified)
+{
+  const auto in = bumpy_sphere(2000, 9);
+  auto copy = in;
+  run(copy, PSR::parameters::default_values().point_map(pm).normal_map(nm));
+  ASSERT_EQ(copy.size(), in.size());
+  for(std::size_t i = 0; i < in.size(); ++i)
+    ASSERT_EQ(copy[i].first, in[i].first);
+}
