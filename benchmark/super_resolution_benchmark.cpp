@@ -19,8 +19,7 @@
 #include <string>
 #include <vector>
 
-namespace
-{
+namespace {
 
 struct Config
 {
@@ -169,8 +168,7 @@ int main(int argc, char** argv)
   for(int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto value = [&]() -> std::string
-    {
+    auto value = [&]() -> std::string {
       if(i + 1 >= argc)
       {
         std::cerr << "super_resolution_benchmark: option " << a << " expects a value\n";

@@ -7,6 +7,7 @@
 #include "psr/io.h"
 #include "psr/qsr.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -18,8 +19,7 @@
 #include <sstream>
 #include <string>
 
-namespace
-{
+namespace {
 
 const char* usage = "usage: super_resolve INPUT -o OUTPUT [options]\n"
                     "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing\n"
@@ -79,8 +79,7 @@ int main(int argc, char** argv)
     for(int i = 1; i < argc; ++i)
     {
       const std::string a = argv[i];
-      auto value = [&]() -> std::string
-      {
+      auto value = [&]() -> std::string {
         if(i + 1 >= argc)
           throw Usage_error("option " + a + " expects a value");
         return argv[++i];
@@ -125,6 +124,13 @@ int main(int argc, char** argv)
       throw Usage_error("no output file (-o OUTPUT)");
     if(o.patch_radius < 0 || o.similarity_radius < 0)
       throw Usage_error("radii must be positive");
+    {
+      // refuse to overwrite the input: the same path, or another name of the same file
+      struct stat a, b;
+      if(input == output || (::stat(input.c_str(), &a) == 0 && ::stat(output.c_str(), &b) == 0 &&
+                             a.st_dev == b.st_dev && a.st_ino == b.st_ino))
+        throw Usage_error("the output '" + output + "' is the input file");
+    }
     const std::string ext = psr::extension(output);
     if(ext != ".xyz" && ext != ".ply")
       throw Usage_error("output '" + output + "' must end in .xyz or .ply");
@@ -164,8 +170,7 @@ int main(int argc, char** argv)
                   << "\n";
     }
     int last_percent = -1;
-    o.callback = [&](double f)
-    {
+    o.callback = [&](double f) {
       if(tty)
       {
         const int pc = static_cast<int>(f * 100);

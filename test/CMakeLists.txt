@@ -9,3 +9,11 @@ gtest_discover_tests(test_stages DISCOVERY_TIMEOUT 60)
 add_executable(test_end_to_end test_end_to_end.cpp test_interface.cpp)
 target_link_libraries(test_end_to_end PRIVATE Point_set_super_resolution psr_support GTest::gtest_main)
 gtest_discover_tests(test_end_to_end DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_test(NAME tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool_test.sh $<TARGET_FILE:super_resolve>
+                                $<TARGET_FILE:generate_shape>)
+set_tests_properties(tool PROPERTIES TIMEOUT 300)
+
+add_test(NAME example COMMAND bash -c "$<TARGET_FILE:generate_shape> bumpy-sphere example_in.xyz --points 3000 && $<TARGET_FILE:super_resolve_example> example_in.xyz example_out.xyz && test -s example_out.xyz")
+add_test(NAME benchmark_quick COMMAND $<TARGET_FILE:super_resolution_benchmark> --quick --ablation)
+set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)

@@ -8,8 +8,7 @@
 
 #include <cstdio>
 
-namespace
-{
+namespace {
 
 struct Outcome
 {
@@ -46,8 +45,7 @@ Outcome evaluate(const std::string& name, std::size_t input_points, double perio
 } // namespace
 
 class TexturedTorus : public ::testing::TestWithParam<double>
-{
-};
+{};
 
 TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
 {

@@ -10,8 +10,7 @@
 #include <limits>
 #include <random>
 
-namespace
-{
+namespace {
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
 typedef std::pair<K::Point_3, K::Vector_3> PN;
 namespace PSR = CGAL::Point_set_super_resolution;
@@ -141,13 +140,11 @@ TEST(Interface, CancellationWritesNothing)
   const auto in = bumpy_sphere(3000, 6);
   PSR::Super_resolution_report report;
   int calls = 0;
-  const auto out =
-      run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(std::function<bool(double)>(
-                  [&](double f)
-                  {
-                    ++calls;
-                    return f < 0.3;
-                  })));
+  const auto out = run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(
+                               std::function<bool(double)>([&](double f) {
+                                 ++calls;
+                                 return f < 0.3;
+                               })));
   EXPECT_TRUE(out.empty());
   EXPECT_TRUE(report.cancelled);
   EXPECT_GT(calls, 0);
@@ -157,9 +154,8 @@ TEST(Interface, ProgressIsMonotoneAndReachesOne)
 {
   const auto in = bumpy_sphere(2000, 7);
   std::vector<double> seen;
-  run(in, PSR::parameters::default_values().point_map(pm).normal_map(nm).callback(std::function<bool(double)>(
-              [&](double f)
-              {
+  run(in, PSR::parameters::default_values().point_map(pm).normal_map(nm).callback(
+              std::function<bool(double)>([&](double f) {
                 seen.push_back(f);
                 return true;
               })));

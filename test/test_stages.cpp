@@ -14,8 +14,7 @@
 
 using namespace CGAL::Point_set_super_resolution::internal;
 
-namespace
-{
+namespace {
 
 const double pi = 3.14159265358979323846;
 
@@ -84,8 +83,7 @@ double analytic_residue(const Local_frame& frame, double u, double v, const std:
 {
   Vec3 nq;
   const Vec3 b = from_patch_coordinates(frame, u, v, 0., &nq);
-  auto F = [&](double s)
-  {
+  auto F = [&](double s) {
     const Vec3 q = b + s * nq;
     return q.z() - f(q.x(), q.y());
   };
@@ -256,8 +254,7 @@ TEST(Descriptor, SinusoidOverCylinderMatchesAnalyticResidue)
   // the cylinder x^2 + z^2 = R^2 (axis y), radius modulated by A sin(2 pi y / lambda), seen as a height
   // field over the xy plane near its top
   const double R = 1., A = 0.01, lambda = 0.4;
-  auto f = [=](double x, double y)
-  {
+  auto f = [=](double x, double y) {
     const double rho = R + A * std::sin(2 * pi * y / lambda);
     return std::sqrt(std::max(0., rho * rho - x * x)) - R;
   };
@@ -297,8 +294,7 @@ TEST(Descriptor, SinusoidOverCylinderMatchesAnalyticResidue)
 // ---------------------------------------------------------------------------------------------------
 // Stage 3: similar patches on a periodic surface
 
-namespace
-{
+namespace {
 struct Sinusoid_scan
 {
   double L, A, lambda;
@@ -401,8 +397,7 @@ TEST(SimilaritySearch, RangeQueryAgreesWithExhaustiveSearch)
 // ---------------------------------------------------------------------------------------------------
 // Stage 4: super-resolved heights on a sinusoid
 
-namespace
-{
+namespace {
 /// RMS error against the analytic residue of the fine heights of patches near the centre
 struct Sr_errors
 {
@@ -531,8 +526,7 @@ TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)
     index.query(0, static_cast<std::uint32_t>(i), 0.0075, 16, m);
     for(Match mm : m)
     {
-      auto lift_error = [&](const Match& x)
-      {
+      auto lift_error = [&](const Match& x) {
         double e = 0;
         for(std::size_t k = s->patches.sample_offset[x.patch]; k < s->patches.sample_offset[x.patch + 1]; ++k)
         {

@@ -31,14 +31,11 @@
 #include <utility>
 #include <vector>
 
-namespace CGAL
-{
+namespace CGAL {
 
 /// \cond SKIP_IN_MANUAL
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// Everything the pipeline needs, with the defaults resolved where they do not depend on the data.
 struct Settings
@@ -114,8 +111,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
                                 std::vector<Vec3>& out_normals)
 {
   CGAL::Real_timer timer;
-  auto stage_done = [&](const char* name)
-  {
+  auto stage_done = [&](const char* name) {
     report.stage_seconds.emplace_back(name, timer.time());
     timer.reset();
   };
@@ -186,16 +182,14 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     const std::size_t samples = (n + stride - 1) / stride;
     std::vector<double> kth(samples, std::numeric_limits<double>::quiet_NaN());
     std::vector<std::vector<Match>> m(threads);
-    parallel_for(samples, threads, progress,
-                 [&](std::size_t k, int t)
-                 {
-                   const std::size_t i = k * stride;
-                   if(!patches.patch_valid[i])
-                     return;
-                   dindex.query(0, static_cast<std::uint32_t>(i), std::numeric_limits<double>::infinity(), 8, m[t]);
-                   if(m[t].size() == 8)
-                     kth[k] = m[t].back().distance;
-                 });
+    parallel_for(samples, threads, progress, [&](std::size_t k, int t) {
+      const std::size_t i = k * stride;
+      if(!patches.patch_valid[i])
+        return;
+      dindex.query(0, static_cast<std::uint32_t>(i), std::numeric_limits<double>::infinity(), 8, m[t]);
+      if(m[t].size() == 8)
+        kth[k] = m[t].back().distance;
+    });
     if(progress.cancelled())
       return false;
     kth.erase(std::remove_if(kth.begin(), kth.end(), [](double x) { return !std::isfinite(x); }), kth.end());
@@ -212,23 +206,20 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   progress.begin_stage(0.3, 0.2);
   std::vector<std::vector<Match>> matches(n);
   std::vector<double> weight_sum(n, 0.);
-  parallel_for(n, threads, progress,
-               [&](std::size_t i, int)
-               {
-                 if(!patches.patch_valid[i] || s.max_similar == 0)
-                   return;
-                 std::vector<Match>& mi = matches[i];
-                 dindex.query(0, static_cast<std::uint32_t>(i), s.similarity_radius, s.max_similar, mi);
-                 for(Match& m : mi)
-                 {
-                   m.weight = static_cast<float>(similarity_weight(m.distance, s.similarity_radius));
-                   if(s.registration)
-                     register_descriptors(patches.descriptor(i), patches.descriptor_valid(i),
-                                          patches.descriptor(m.patch), patches.descriptor_valid(m.patch),
-                                          patches.lr_grid, m.flipped, m);
-                   weight_sum[i] += m.weight;
-                 }
-               });
+  parallel_for(n, threads, progress, [&](std::size_t i, int) {
+    if(!patches.patch_valid[i] || s.max_similar == 0)
+      return;
+    std::vector<Match>& mi = matches[i];
+    dindex.query(0, static_cast<std::uint32_t>(i), s.similarity_radius, s.max_similar, mi);
+    for(Match& m : mi)
+    {
+      m.weight = static_cast<float>(similarity_weight(m.distance, s.similarity_radius));
+      if(s.registration)
+        register_descriptors(patches.descriptor(i), patches.descriptor_valid(i), patches.descriptor(m.patch),
+                             patches.descriptor_valid(m.patch), patches.lr_grid, m.flipped, m);
+      weight_sum[i] += m.weight;
+    }
+  });
   if(progress.cancelled())
     return false;
   double sum_w = 0, sum_c = 0;
@@ -270,20 +261,18 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     };
     std::vector<Ws> ws(threads);
     const std::vector<std::uint32_t> no_sets;
-    parallel_for(n, threads, progress,
-                 [&](std::size_t i, int t)
-                 {
-                   if(!patches.patch_valid[i])
-                     return;
-                   Height_field& f = ws[t].field;
-                   synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid,
-                                    s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf);
-                   if(f.number_of_valid_bins() == 0)
-                     return;
-                   surface.patch_valid[i] = 1;
-                   std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
-                   std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
-                 });
+    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+      if(!patches.patch_valid[i])
+        return;
+      Height_field& f = ws[t].field;
+      synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid, s.robust, 0,
+                       patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf);
+      if(f.number_of_valid_bins() == 0)
+        return;
+      surface.patch_valid[i] = 1;
+      std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
+      std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
+    });
   }
   if(progress.cancelled())
     return false;
@@ -318,24 +307,22 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     };
     std::vector<Ws> ws(threads);
     const double max_move = patches.lr_grid.bin_width;
-    parallel_for(n, threads, progress,
-                 [&](std::size_t i, int t)
-                 {
-                   if(!surface.patch_valid[i])
-                     return;
-                   ws[t].c.clear();
-                   patch_candidates(surface, i, emit_radius, ws[t].c);
-                   for(const Vec3& c : ws[t].c)
-                   {
-                     Vec3 p, nn;
-                     if(!surface.project(c, p, nn, ws[t].pw))
-                       continue;
-                     if((p - c).norm() > max_move)
-                       continue;
-                     cand_p[i].push_back(p);
-                     cand_n[i].push_back(nn);
-                   }
-                 });
+    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+      if(!surface.patch_valid[i])
+        return;
+      ws[t].c.clear();
+      patch_candidates(surface, i, emit_radius, ws[t].c);
+      for(const Vec3& c : ws[t].c)
+      {
+        Vec3 p, nn;
+        if(!surface.project(c, p, nn, ws[t].pw))
+          continue;
+        if((p - c).norm() > max_move)
+          continue;
+        cand_p[i].push_back(p);
+        cand_n[i].push_back(nn);
+      }
+    });
   }
   if(progress.cancelled())
     return false;

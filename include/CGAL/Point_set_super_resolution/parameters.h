@@ -13,10 +13,8 @@
 #include <string>
 #include <vector>
 
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
 
 /// \ingroup PkgPointSetSuperResolutionRef
 /// Base class of every exception thrown by `CGAL::super_resolve_point_set()`.
@@ -33,8 +31,7 @@ class Invalid_parameter : public Super_resolution_error
 public:
   Invalid_parameter(const std::string& parameter, const std::string& why)
       : Super_resolution_error("invalid parameter '" + parameter + "': " + why), m_parameter(parameter)
-  {
-  }
+  {}
   /// the name of the offending parameter, as spelled in the named parameters
   const std::string& parameter() const { return m_parameter; }
 
@@ -79,8 +76,7 @@ struct Super_resolution_report
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
-namespace internal_np
-{
+namespace internal_np {
 enum patch_radius_t
 {
   patch_radius
@@ -154,8 +150,7 @@ struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
 #undef CGAL_PSR_add_named_parameter
 };
 
-namespace parameters
-{
+namespace parameters {
 
 #define CGAL_PSR_add_free_parameter(X, Z)                                                                              \
   template <typename K> Named_parameters<K, internal_np::X> Z(const K& k)                                              \

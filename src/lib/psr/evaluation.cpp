@@ -15,11 +15,9 @@
 #include <cmath>
 #include <random>
 
-namespace psr
-{
+namespace psr {
 
-namespace
-{
+namespace {
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
 typedef std::pair<K::Point_3, K::Vector_3> PN;
 namespace PSRI = CGAL::Point_set_super_resolution::internal;

@@ -12,8 +12,7 @@
 #include <cstdint>
 #include <functional>
 
-namespace psr
-{
+namespace psr {
 
 struct Degradation
 {

@@ -14,17 +14,26 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <iostream>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 
-namespace psr
-{
+namespace psr {
 
-namespace
-{
+namespace {
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
+
+/// CGAL's readers report errors on std::cerr; the tool reports them itself, in one line
+struct Silence_cerr
+{
+  std::ostringstream sink;
+  std::streambuf* old;
+  Silence_cerr() : old(std::cerr.rdbuf(sink.rdbuf())) {}
+  ~Silence_cerr() { std::cerr.rdbuf(old); }
+};
 typedef std::pair<K::Point_3, K::Vector_3> PN;
 
 bool has_ply_normals(const std::string& path)
@@ -59,12 +68,27 @@ Read_result read_xyz(const std::string& path)
     const std::size_t first = line.find_first_not_of(" \t\r");
     if(first == std::string::npos || line[first] == '#')
       continue;
-    std::istringstream ls(line);
+    // strtod, unlike operator>>, reads "nan" and "inf": such points reach the library, which drops them
     double v[6];
     int c = 0;
-    while(c < 6 && (ls >> v[c]))
-      ++c;
-    if(c != 3 && c != 6)
+    const char* cur = line.c_str();
+    bool extra = false;
+    while(true)
+    {
+      char* end = nullptr;
+      const double x = std::strtod(cur, &end);
+      if(end == cur)
+        break;
+      if(c == 6)
+      {
+        extra = true;
+        break;
+      }
+      v[c++] = x;
+      cur = end;
+    }
+    const bool trailing = !extra && std::string(cur).find_first_not_of(" \t\r") != std::string::npos;
+    if((c != 3 && c != 6) || extra || trailing)
     {
       ++r.skipped_lines;
       continue;
@@ -109,6 +133,7 @@ Read_result read_point_set(const std::string& path)
   std::ifstream in(path, std::ios::binary);
   if(!in)
     throw File_error("cannot open '" + path + "'");
+  Silence_cerr silence;
   if(ext == ".ply")
   {
     r.has_normals = has_ply_normals(path);

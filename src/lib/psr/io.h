@@ -11,8 +11,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace psr
-{
+namespace psr {
 
 /// A file that cannot be read or written; the message is one line for the user.
 class File_error : public std::runtime_error

@@ -5,8 +5,7 @@
 
 #include <CGAL/super_resolve_point_set.h>
 
-namespace psr
-{
+namespace psr {
 
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o, Report* report)
 {

@@ -12,8 +12,7 @@
 
 #include <functional>
 
-namespace psr
-{
+namespace psr {
 
 struct Qsr_options
 {

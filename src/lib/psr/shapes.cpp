@@ -12,11 +12,9 @@
 #include <random>
 #include <stdexcept>
 
-namespace psr
-{
+namespace psr {
 
-namespace
-{
+namespace {
 const double pi = 3.14159265358979323846;
 }
 
@@ -191,8 +189,7 @@ double Shape::distance(const Vec3& q) const
   return std::sqrt(best);
 }
 
-namespace
-{
+namespace {
 
 class Displaced_shape : public Shape
 {
@@ -201,8 +198,7 @@ public:
   typedef std::function<double(double, double, const Vec3&)> Height;
   Displaced_shape(std::string name, Map base, Map base_normal, Height h)
       : m_name(std::move(name)), m_base(std::move(base)), m_base_normal(std::move(base_normal)), m_h(std::move(h))
-  {
-  }
+  {}
   std::string name() const override { return m_name; }
   Vec3 position(double s, double t) const override
   {
@@ -249,12 +245,14 @@ std::unique_ptr<Shape> make_sinusoid_cylinder(double radius, double height, doub
 std::unique_ptr<Shape> make_bumpy_sphere(double radius, double period, double amplitude)
 {
   const double w = 2 * pi / period;
-  auto dir = [](double s, double t) -> Vec3
-  { return Vec3(std::sin(t) * std::cos(s), std::sin(t) * std::sin(s), std::cos(t)); };
+  auto dir = [](double s, double t) -> Vec3 {
+    return Vec3(std::sin(t) * std::cos(s), std::sin(t) * std::sin(s), std::cos(t));
+  };
   auto S = std::make_unique<Displaced_shape>(
       "bumpy-sphere", [=](double s, double t) -> Vec3 { return radius * dir(s, t); }, dir,
-      [=](double, double, const Vec3& b)
-      { return amplitude * std::cos(w * b.x()) * std::cos(w * b.y()) * std::cos(w * b.z()); });
+      [=](double, double, const Vec3& b) {
+        return amplitude * std::cos(w * b.x()) * std::cos(w * b.y()) * std::cos(w * b.z());
+      });
   S->s1 = 2 * pi;
   S->t1 = pi;
   S->periodic_s = true;
@@ -268,10 +266,12 @@ static std::unique_ptr<Shape> torus(const std::string& name, double R, double a,
   // integer numbers of periods around both circles
   const double nu = period > 0 ? std::max(1., std::round(2 * pi * R / period)) : 0;
   const double nv = period > 0 ? std::max(1., std::round(2 * pi * a / period)) : 0;
-  auto base = [=](double s, double t) -> Vec3
-  { return Vec3((R + a * std::cos(t)) * std::cos(s), (R + a * std::cos(t)) * std::sin(s), a * std::sin(t)); };
-  auto bn = [](double s, double t) -> Vec3
-  { return Vec3(std::cos(t) * std::cos(s), std::cos(t) * std::sin(s), std::sin(t)); };
+  auto base = [=](double s, double t) -> Vec3 {
+    return Vec3((R + a * std::cos(t)) * std::cos(s), (R + a * std::cos(t)) * std::sin(s), a * std::sin(t));
+  };
+  auto bn = [](double s, double t) -> Vec3 {
+    return Vec3(std::cos(t) * std::cos(s), std::cos(t) * std::sin(s), std::sin(t));
+  };
   Displaced_shape::Height h;
   if(amplitude != 0)
     h = [=](double s, double t, const Vec3&) { return amplitude * std::sin(nu * s) * std::sin(nv * t); };

@@ -16,8 +16,7 @@
 #include <string>
 #include <vector>
 
-namespace psr
-{
+namespace psr {
 
 typedef Eigen::Vector3d Vec3;
 

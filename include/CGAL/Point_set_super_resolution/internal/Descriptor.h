@@ -15,12 +15,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// How patches are built from a scan.
 struct Patch_parameters
@@ -131,20 +128,18 @@ inline void build_patch_set(const std::vector<Vec3>& points, const std::vector<V
   std::vector<std::vector<Patch_point>> samples(n);
   Patch_builder builder{points, normals, index, parameters};
   std::vector<Patch_builder::Workspace> ws(threads);
-  parallel_for(n, threads, progress,
-               [&](std::size_t i, int t)
-               {
-                 Height_field& field = ws[t].field;
-                 if(!builder.build(i, out.frames[i], samples[i], field, ws[t]))
-                 {
-                   samples[i].clear();
-                   samples[i].shrink_to_fit();
-                   return;
-                 }
-                 out.patch_valid[i] = 1;
-                 std::copy(field.height.begin(), field.height.end(), out.heights.begin() + i * nb);
-                 std::copy(field.valid.begin(), field.valid.end(), out.bin_valid.begin() + i * nb);
-               });
+  parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+    Height_field& field = ws[t].field;
+    if(!builder.build(i, out.frames[i], samples[i], field, ws[t]))
+    {
+      samples[i].clear();
+      samples[i].shrink_to_fit();
+      return;
+    }
+    out.patch_valid[i] = 1;
+    std::copy(field.height.begin(), field.height.end(), out.heights.begin() + i * nb);
+    std::copy(field.valid.begin(), field.valid.end(), out.bin_valid.begin() + i * nb);
+  });
   out.sample_offset.assign(n + 1, 0);
   for(std::size_t i = 0; i < n; ++i)
     out.sample_offset[i + 1] = out.sample_offset[i] + samples[i].size();

@@ -18,12 +18,9 @@
 #include <cmath>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// Arc length of the parabola `z = k x^2 / 2` from 0 to `x`.
 inline double parabola_arc_length(double k, double x)

@@ -19,12 +19,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// A sample in patch coordinates with the weight of its source.
 struct Weighted_sample
@@ -157,8 +154,7 @@ inline void estimate_height_field(const std::vector<Weighted_sample>& samples, c
   const double inv2s2 = 1. / (2. * sigma * sigma);
   const int reach = static_cast<int>(std::ceil(cutoff / grid.bin_width));
   ws.nearest.assign(nb, std::numeric_limits<double>::infinity());
-  auto for_each_bin = [&](const Weighted_sample& s, auto&& f)
-  {
+  auto for_each_bin = [&](const Weighted_sample& s, auto&& f) {
     const double fi = grid.index(s.u), fj = grid.index(s.v);
     const int ci = static_cast<int>(std::lround(fi)), cj = static_cast<int>(std::lround(fj));
     for(int i = std::max(0, ci - reach); i <= std::min(m - 1, ci + reach); ++i)
@@ -180,14 +176,12 @@ inline void estimate_height_field(const std::vector<Weighted_sample>& samples, c
     ws.sum_w.assign(nb, 0.);
     ws.sum_wh.assign(nb, 0.);
     for(const Weighted_sample& s : samples)
-      for_each_bin(s,
-                   [&](int b, double t2)
-                   {
-                     const double w = s.weight * std::exp(-t2 * inv2s2);
-                     ws.sum_w[b] += w;
-                     ws.sum_wh[b] += w * s.h;
-                     ws.nearest[b] = std::min(ws.nearest[b], t2);
-                   });
+      for_each_bin(s, [&](int b, double t2) {
+        const double w = s.weight * std::exp(-t2 * inv2s2);
+        ws.sum_w[b] += w;
+        ws.sum_wh[b] += w * s.h;
+        ws.nearest[b] = std::min(ws.nearest[b], t2);
+      });
     for(int b = 0; b < nb; ++b)
       if(ws.nearest[b] <= support2 && ws.sum_w[b] > 0)
       {
@@ -199,24 +193,20 @@ inline void estimate_height_field(const std::vector<Weighted_sample>& samples, c
   // robust: gather (height, weight) per bin in a compressed layout, then weighted medians
   ws.count.assign(nb + 1, 0);
   for(const Weighted_sample& s : samples)
-    for_each_bin(s,
-                 [&](int b, double t2)
-                 {
-                   ++ws.count[b];
-                   ws.nearest[b] = std::min(ws.nearest[b], t2);
-                 });
+    for_each_bin(s, [&](int b, double t2) {
+      ++ws.count[b];
+      ws.nearest[b] = std::min(ws.nearest[b], t2);
+    });
   ws.offset.assign(nb + 1, 0);
   for(int b = 0; b < nb; ++b)
     ws.offset[b + 1] = ws.offset[b] + ws.count[b];
   ws.entries.resize(ws.offset[nb]);
   std::fill(ws.count.begin(), ws.count.end(), 0);
   for(const Weighted_sample& s : samples)
-    for_each_bin(s,
-                 [&](int b, double t2)
-                 {
-                   ws.entries[ws.offset[b] + ws.count[b]++] =
-                       std::make_pair(s.h, static_cast<float>(s.weight * std::exp(-t2 * inv2s2)));
-                 });
+    for_each_bin(s, [&](int b, double t2) {
+      ws.entries[ws.offset[b] + ws.count[b]++] =
+          std::make_pair(s.h, static_cast<float>(s.weight * std::exp(-t2 * inv2s2)));
+    });
   for(int b = 0; b < nb; ++b)
   {
     if(ws.nearest[b] > support2 || ws.count[b] == 0)

@@ -16,12 +16,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 typedef Eigen::Vector3d Vec3;
 typedef CGAL::Simple_cartesian<double> Local_kernel;

@@ -15,12 +15,9 @@
 #include <functional>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 inline int available_threads()
 {

@@ -18,12 +18,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// The super-resolved grid geometry for patch radius `radius` and side `sr_side`.
 inline Grid_geometry sr_grid(double radius, int sr_side)
@@ -62,8 +59,7 @@ inline void refine_registration(const Patch_set& source, const Height_field& fie
   double du = m.du, dv = m.dv, dh = m.dh, angle = m.angle;
   const double eps = 1e-3 * g.bin_width;
   // height and gradient of the field at (u, v)
-  auto sample = [&](double u, double v, double& H, double& Hu, double& Hv)
-  {
+  auto sample = [&](double u, double v, double& H, double& Hu, double& Hv) {
     const double fi = g.index(u), fj = g.index(v);
     const int mside = g.side;
     if(!(fi >= 0 && fj >= 0 && fi <= mside - 1 && fj <= mside - 1))
@@ -153,8 +149,7 @@ inline void synthesize_patch(const std::vector<const Patch_set*>& sources, std::
                              Height_field& out, std::vector<Weighted_sample>& scratch, Height_field_workspace& ws)
 {
   const double sigma = grid.bin_width / std::sqrt(2.); // exp(-t^2 / d_sr^2)
-  auto build = [&]()
-  {
+  auto build = [&]() {
     scratch.clear();
     Match self;
     self.patch = i;

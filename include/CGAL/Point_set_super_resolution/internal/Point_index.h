@@ -23,12 +23,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 class Point_index
 {

@@ -19,12 +19,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// Yuksel's r_max for `count` samples on a surface of area `area`.
 inline double poisson_radius_for_count(double area, std::size_t count)
@@ -82,8 +79,7 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     offset[i + 1] = nbr.size();
   }
   std::vector<std::uint8_t> alive(n, 1);
-  auto weight = [&](std::size_t i)
-  {
+  auto weight = [&](std::size_t i) {
     double w = 0;
     for(std::size_t k = offset[i]; k < offset[i + 1]; ++k)
       if(alive[nbr[k]])
@@ -92,8 +88,9 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
   };
   std::vector<double> current(n);
   typedef std::pair<double, std::uint32_t> Item; // max weight first, then lower index
-  auto cmp = [](const Item& a, const Item& b)
-  { return a.first < b.first || (a.first == b.first && a.second > b.second); };
+  auto cmp = [](const Item& a, const Item& b) {
+    return a.first < b.first || (a.first == b.first && a.second > b.second);
+  };
   std::priority_queue<Item, std::vector<Item>, decltype(cmp)> heap(cmp);
   for(std::size_t i = 0; i < n; ++i)
   {

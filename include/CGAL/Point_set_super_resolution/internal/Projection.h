@@ -17,12 +17,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// Super-resolved patches of one scan: patch i has frame `patches->frames[i]` and fine heights
 /// `heights[i * grid.size() ...]`.

@@ -34,12 +34,9 @@
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
-namespace CGAL
-{
-namespace Point_set_super_resolution
-{
-namespace internal
-{
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
 
 /// Masked RMS distance between descriptors `a` and `b` (of `nb` bins); `flip_b` compares `a` with `b`
 /// turned half a turn. Infinite when fewer than half of the bins are valid in both.
@@ -106,8 +103,7 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
                                  const Grid_geometry& grid, bool flip_b, Match& m)
 {
   const int side = grid.side, nb = grid.size();
-  auto B = [&](int i, int j, bool& ok) -> double
-  {
+  auto B = [&](int i, int j, bool& ok) -> double {
     int k = i * side + j;
     if(flip_b)
       k = nb - 1 - k;
@@ -115,8 +111,7 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
     return b[k];
   };
   // residual and Jacobian at parameters (tu, tv, c) in bin units
-  auto evaluate = [&](double tu, double tv, double c, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr, int& used)
-  {
+  auto evaluate = [&](double tu, double tv, double c, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr, int& used) {
     double cost = 0;
     used = 0;
     for(int i = 0; i < side; ++i)
@@ -227,8 +222,7 @@ public:
   typedef CGAL::Orthogonal_incremental_neighbor_search<Traits> Incremental_search;
   typedef CGAL::Fuzzy_sphere<Traits> Sphere;
   struct Too_many_candidates
-  {
-  };
+  {};
   /// output iterator of a range search that gives up past `limit` results
   struct Collector
   {
@@ -289,8 +283,7 @@ public:
       bool flipped;
     };
     std::vector<Candidate> best; // sorted, at most k
-    auto consider = [&](const Entry& e, bool flipped, double worst)
-    {
+    auto consider = [&](const Entry& e, bool flipped, double worst) {
       if(e.set == query_set && e.patch == i)
         return;
       const Patch_set& ps = *m_sets[e.set];
@@ -299,11 +292,9 @@ public:
       if(!(d <= worst))
         return;
       Candidate c{d, e.set, e.patch, flipped};
-      auto pos = std::upper_bound(best.begin(), best.end(), c,
-                                  [](const Candidate& x, const Candidate& y) {
-                                    return x.d < y.d ||
-                                           (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
-                                  });
+      auto pos = std::upper_bound(best.begin(), best.end(), c, [](const Candidate& x, const Candidate& y) {
+        return x.d < y.d || (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
+      });
       best.insert(pos, c);
       if(best.size() > k)
         best.pop_back();
@@ -328,8 +319,7 @@ public:
           continue;
         }
         catch(const Too_many_candidates&)
-        {
-        }
+        {}
       }
       Incremental_search search(*m_tree, q);
       for(auto it = search.begin(); it != search.end(); ++it)

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# The super_resolve tool from the command line: outputs, messages, exit codes, no partial files.
+#   tool_test.sh SUPER_RESOLVE GENERATE_SHAPE
+set -u
+tool=$1
+gen=$2
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+failures=0
+check() { # description, condition (a command)
+  if eval "$2"; then echo "ok: $1"; else echo "FAILED: $1"; failures=$((failures + 1)); fi
+}
+
+"$gen" knurled-torus "$dir/in.xyz" --points 3000 --period 0.05 --amplitude 0.004 > /dev/null
+n_in=$(wc -l < "$dir/in.xyz")
+
+out=$("$tool" "$dir/in.xyz" -o "$dir/out.xyz" 2>&1); rc=$?
+check "runs with default parameters" "[ $rc -eq 0 ] && [ -s '$dir/out.xyz' ]"
+check "prints parameters, counts and stage times" "echo \"\$out\" | grep -q 'patch_radius' && echo \"\$out\" | grep -q 'stages:' && echo \"\$out\" | grep -q 'wrote'"
+check "writes 6 columns" "[ \"\$(head -1 '$dir/out.xyz' | wc -w)\" -eq 6 ]"
+
+"$tool" "$dir/in.xyz" -o "$dir/out.ply" --output-size 10000 --quiet; rc=$?
+check "binary ply output with an exact size" "[ $rc -eq 0 ] && head -c 300 '$dir/out.ply' | grep -q 'binary_little_endian' && head -c 300 '$dir/out.ply' | grep -q 'element vertex 10000'"
+"$tool" "$dir/out.ply" -o "$dir/again.xyz" --quiet --output-size 20000; rc=$?
+check "reads its own ply" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/again.xyz') -eq 20000 ]"
+
+cut -d' ' -f1-3 "$dir/in.xyz" > "$dir/nonormals.xyz"
+out=$("$tool" "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
+check "estimates normals when the file has none, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'estimated normals'"
+
+{ echo "garbage line"; head -n 1500 "$dir/in.xyz"; echo "1 2"; echo "nan nan nan 0 0 1"; tail -n +1501 "$dir/in.xyz"; } > "$dir/garbage.xyz"
+out=$("$tool" "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
+check "skips garbage lines with a warning and drops non-finite points" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'skipped 2 unreadable lines' && echo \"\$out\" | grep -q 'ignored 1 points'"
+
+expect_error() { # description, expected exit code, args...
+  local d=$1 code=$2; shift 2
+  local err; err=$("$tool" "$@" 2>&1 >/dev/null); local rc=$?
+  check "$d (exit $rc)" "[ $rc -eq $code ] && [ \$(echo \"\$err\" | wc -l) -eq 1 ] && echo \"\$err\" | grep -q '^super_resolve: '"
+}
+expect_error "missing input file" 1 "$dir/missing.xyz" -o "$dir/e1.xyz"
+expect_error "directory as input" 1 "$dir" -o "$dir/e2.xyz"
+expect_error "unknown option" 2 "$dir/in.xyz" -o "$dir/e3.xyz" --bogus
+expect_error "bad option value" 2 "$dir/in.xyz" -o "$dir/e4.xyz" --lr-bins zero
+expect_error "zero bins" 2 "$dir/in.xyz" -o "$dir/e4b.xyz" --sr-bins 0
+expect_error "unknown output format" 2 "$dir/in.xyz" -o "$dir/e5.obj"
+expect_error "no output" 2 "$dir/in.xyz"
+expect_error "unwritable output" 1 "$dir/in.xyz" -o "/nonexistent-dir/e6.xyz"
+printf '0 0 0 0 0 1\n1 0 0 0 0 1\n' > "$dir/two.xyz"
+expect_error "too few points" 1 "$dir/two.xyz" -o "$dir/e7.xyz"
+: > "$dir/empty.xyz"
+expect_error "empty file" 1 "$dir/empty.xyz" -o "$dir/e8.xyz"
+head -c 200 "$dir/out.ply" > "$dir/truncated.ply"
+expect_error "truncated ply" 1 "$dir/truncated.ply" -o "$dir/e9.xyz"
+cp "$dir/in.xyz" "$dir/same.xyz"
+expect_error "input and output the same file" 2 "$dir/same.xyz" -o "$dir/same.xyz"
+check "input left unchanged" "cmp -s '$dir/in.xyz' '$dir/same.xyz'"
+check "no partial or temporary output left" "[ -z \"\$(ls -A '$dir' | grep -E '^e[0-9]|\\.tmp')\" ]"
+
+# SIGINT: a clean stop, no output file
+"$gen" knurled-torus "$dir/big.xyz" --points 40000 --period 0.02 --amplitude 0.002 > /dev/null
+"$tool" "$dir/big.xyz" -o "$dir/int.xyz" --quiet & pid=$!
+sleep 2; kill -INT $pid; wait $pid; rc=$?
+check "stops on SIGINT without output (exit $rc)" "[ $rc -eq 130 ] && [ ! -e '$dir/int.xyz' ] && [ -z \"\$(ls -A '$dir' | grep tmp)\" ]"
+
+echo "$failures failed"
+[ $failures -eq 0 ]
