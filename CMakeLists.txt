@@ -34,7 +34,8 @@ add_library(psr_support STATIC
   src/lib/psr/qsr.cpp
   src/lib/psr/io.cpp
   src/lib/psr/shapes.cpp
-  src/lib/psr/evaluation.cpp)
+  src/lib/psr/evaluation.cpp
+  src/lib/psr/baselines.cpp)
 target_include_directories(psr_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src/lib)
 target_link_libraries(psr_support PUBLIC Point_set_super_resolution)
 target_compile_options(psr_support PRIVATE -Wall -Wextra)

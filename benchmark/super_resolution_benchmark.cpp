@@ -3,13 +3,18 @@
 //
 // super_resolution_benchmark: the evaluation protocol of doc/evaluation.md, printed as markdown tables.
 //
-//   super_resolution_benchmark [--quick] [--table1] [--shapes] [--ablation]
+//   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation]
 //                              [--shape NAME] [--points N] [--seed S] [--threads T] [--period P]
 //
 // Without a table option it prints all of them.
 
+#include "psr/baselines.h"
 #include "psr/evaluation.h"
 #include "psr/qsr.h"
+
+#include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+
+#include <cmath>
 
 #include <chrono>
 #include <cstdio>
@@ -83,6 +88,12 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
     out = c.input;
   else if(method == "local fit")
     out = psr::local_fit_upsample(c.input, output_size);
+  else if(method == "APSS")
+    out = psr::apss_project(c.input, psr::near_surface_candidates(c.input, output_size));
+  else if(method == "RIMLS")
+    out = psr::rimls_project(c.input, psr::near_surface_candidates(c.input, output_size));
+  else if(method == "EAR")
+    out = psr::edge_aware_upsample(c.input, output_size);
   else
   {
     psr::Qsr_options o = cfg.qsr;
@@ -133,8 +144,86 @@ void table1(const Config& cfg)
     Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, noise, cfg.seed);
     std::printf("\n### noise %.2f%% of the diagonal (diagonal %.3g, input spacing %.3g)\n\n", 100 * noise, c.diagonal,
                 c.spacing);
-    print_rows(compare(c, {"QSR", "local fit"}, cfg, 4 * c.input.size()), c.diagonal);
+    print_rows(compare(c, {"QSR", "APSS", "RIMLS", "EAR", "local fit"}, cfg, 4 * c.input.size()), c.diagonal);
   }
+}
+
+/// Table 2: similar patches found across a sinusoid on a plane and the same sinusoid on a cylinder,
+/// with the quadric+height descriptor and the plane+height one (the same over the tangent plane).
+void table2(const Config& cfg)
+{
+  namespace PSRI = CGAL::Point_set_super_resolution::internal;
+  const std::size_t n = cfg.quick ? 3000 : 12000;
+  const double period = 0.2, amplitude = 0.02;
+  auto plane = psr::make_sinusoid_plane(1.4, period, amplitude);
+  auto cylinder = psr::make_sinusoid_cylinder(0.4, 1.6, period, amplitude);
+  struct Scan
+  {
+    std::vector<psr::Vec3> p, n;
+    std::unique_ptr<PSRI::Point_index> index;
+  };
+  auto scan = [&](const psr::Shape& shape, std::uint64_t seed) {
+    Scan s;
+    for(const psr::Oriented_point& q : shape.sample(n, seed))
+    {
+      s.p.push_back(q.p);
+      s.n.push_back(q.n);
+    }
+    s.index.reset(new PSRI::Point_index(s.p));
+    return s;
+  };
+  const Scan a = scan(*plane, cfg.seed), b = scan(*cylinder, cfg.seed + 1);
+  std::printf(
+      "\n## Table 2: similar patches across a sinusoid on a plane and on a cylinder\n\n"
+      "%zu points each, period %.2f, amplitude %.3f, patch width 1.5 periods; similarity radius in units "
+      "of the amplitude; mean (standard deviation) number of similar patches of a patch of one shape in "
+      "the other shape, both directions\n\n| similarity radius | plane+height | quadric+height |\n|---|---|---|\n",
+      n, period, amplitude);
+  std::vector<std::vector<std::pair<double, double>>> results(2);
+  const std::vector<double> radii{0.3, 0.4, 0.5, 0.6, 0.8, 1.};
+  for(int quadric = 0; quadric < 2; ++quadric)
+  {
+    PSRI::Patch_parameters pp;
+    pp.radius = 0.75 * period;
+    pp.lr_side = 8;
+    pp.robust = true;
+    pp.quadric = quadric == 1;
+    PSRI::Progress progress(nullptr);
+    PSRI::Patch_set pa, pb;
+    PSRI::build_patch_set(a.p, a.n, *a.index, pp, cfg.threads > 0 ? cfg.threads : PSRI::available_threads(), progress,
+                          pa);
+    PSRI::build_patch_set(b.p, b.n, *b.index, pp, cfg.threads > 0 ? cfg.threads : PSRI::available_threads(), progress,
+                          pb);
+    const std::vector<const PSRI::Patch_set*> sa{&pa}, sb{&pb};
+    const PSRI::Descriptor_index ia(sa), ib(sb);
+    for(double r : radii)
+    {
+      std::vector<double> counts;
+      std::vector<PSRI::Match> m;
+      for(int dir = 0; dir < 2; ++dir)
+      {
+        const PSRI::Patch_set& q = dir == 0 ? pa : pb;
+        const PSRI::Descriptor_index& other = dir == 0 ? ib : ia;
+        for(std::size_t i = 0; i < q.size(); i += 7)
+          if(q.patch_valid[i])
+          {
+            other.query_descriptor(q.descriptor(i), q.descriptor_valid(i), r * amplitude, 1u << 20, 99, 0, m);
+            counts.push_back(double(m.size()));
+          }
+      }
+      double mean = 0, var = 0;
+      for(double c : counts)
+        mean += c;
+      mean /= double(counts.size());
+      for(double c : counts)
+        var += (c - mean) * (c - mean);
+      results[quadric].emplace_back(mean, std::sqrt(var / double(counts.size())));
+    }
+  }
+  for(std::size_t k = 0; k < radii.size(); ++k)
+    std::printf("| %.2f | %.1f (%.1f) | %.1f (%.1f) |\n", radii[k], results[0][k].first, results[0][k].second,
+                results[1][k].first, results[1][k].second);
+  std::fflush(stdout);
 }
 
 void ablation(const Config& cfg)
@@ -155,7 +244,8 @@ void shapes_table(const Config& cfg)
   {
     Case c = make_case(name, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
     std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
-    print_rows(compare(c, {"QSR", "QSR (patch alone)", "local fit"}, cfg, 4 * c.input.size()), c.diagonal);
+    print_rows(compare(c, {"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"}, cfg, 4 * c.input.size()),
+               c.diagonal);
   }
 }
 
@@ -164,7 +254,7 @@ void shapes_table(const Config& cfg)
 int main(int argc, char** argv)
 {
   Config cfg;
-  bool t1 = false, ts = false, ta = false;
+  bool t1 = false, t2 = false, ts = false, ta = false;
   for(int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -180,6 +270,8 @@ int main(int argc, char** argv)
       cfg.quick = true;
     else if(a == "--table1")
       t1 = true;
+    else if(a == "--table2")
+      t2 = true;
     else if(a == "--shapes")
       ts = true;
     else if(a == "--ablation")
@@ -212,14 +304,16 @@ int main(int argc, char** argv)
   }
   if(cfg.quick)
     cfg.points = std::min<std::size_t>(cfg.points, 4000);
-  if(!t1 && !ts && !ta)
-    t1 = ts = ta = true;
+  if(!t1 && !t2 && !ts && !ta)
+    t1 = t2 = ts = ta = true;
   try
   {
     if(ta)
       ablation(cfg);
     if(t1)
       table1(cfg);
+    if(t2)
+      table2(cfg);
     if(ts)
       shapes_table(cfg);
   }

@@ -3,6 +3,7 @@
 //
 // super_resolve: the command-line tool.
 
+#include "psr/baselines.h"
 #include "psr/evaluation.h"
 #include "psr/io.h"
 #include "psr/qsr.h"
@@ -10,6 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -21,21 +23,24 @@
 
 namespace {
 
-const char* usage = "usage: super_resolve INPUT -o OUTPUT [options]\n"
-                    "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing\n"
-                    "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
-                    "options:\n"
-                    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
-                    "  --similarity-radius S  similarity radius (default: from the data)\n"
-                    "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
-                    "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
-                    "  --max-similar K        similar patches per patch (default 16; 0: local fit only)\n"
-                    "  --output-size N        exact number of output points (default: natural density)\n"
-                    "  --threads T            threads (default: all cores)\n"
-                    "  --no-robust            least squares instead of L1 fits\n"
-                    "  --no-registration      lift similar patches without registering them\n"
-                    "  --quiet                print nothing but errors\n"
-                    "  -h, --help             this help\n";
+const char* usage =
+    "usage: super_resolve INPUT -o OUTPUT [options]\n"
+    "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing\n"
+    "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
+    "options:\n"
+    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
+    "  --similarity-radius S  similarity radius (default: from the data)\n"
+    "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
+    "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
+    "  --max-similar K        similar patches per patch (default 16; 0: local fit only)\n"
+    "  --method M             qsr (default), or a baseline to compare with: apss, rimls, ear, local-fit\n"
+    "                         (baselines make --output-size points, default 4 times the input)\n"
+    "  --output-size N        exact number of output points (default: natural density)\n"
+    "  --threads T            threads (default: all cores)\n"
+    "  --no-robust            least squares instead of L1 fits\n"
+    "  --no-registration      lift similar patches without registering them\n"
+    "  --quiet                print nothing but errors\n"
+    "  -h, --help             this help\n";
 
 std::atomic<bool> interrupted{false};
 extern "C" void on_signal(int)
@@ -74,6 +79,7 @@ int main(int argc, char** argv)
   std::string input, output;
   psr::Qsr_options o;
   bool quiet = false;
+  std::string method = "qsr";
   try
   {
     for(int i = 1; i < argc; ++i)
@@ -105,6 +111,13 @@ int main(int argc, char** argv)
         o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
       else if(a == "--threads")
         o.threads = static_cast<int>(parse_int(a, value(), 1, 1024));
+      else if(a == "--method")
+      {
+        method = value();
+        const auto names = psr::method_names();
+        if(std::find(names.begin(), names.end(), method) == names.end())
+          throw Usage_error("unknown method '" + method + "' (qsr, apss, rimls, ear or local-fit)");
+      }
       else if(a == "--no-robust")
         o.robust = false;
       else if(a == "--no-registration")
@@ -183,6 +196,32 @@ int main(int argc, char** argv)
       }
       return !interrupted.load();
     };
+    if(method != "qsr")
+    {
+      const std::size_t count = o.output_size ? o.output_size : 4 * in.points.size();
+      const auto t1 = std::chrono::steady_clock::now();
+      psr::Oriented_points out;
+      if(method == "apss")
+        out = psr::apss_project(in.points, psr::near_surface_candidates(in.points, count));
+      else if(method == "rimls")
+        out = psr::rimls_project(in.points, psr::near_surface_candidates(in.points, count));
+      else if(method == "ear")
+        out = psr::edge_aware_upsample(in.points, count);
+      else
+        out = psr::local_fit_upsample(in.points, count);
+      if(interrupted.load())
+      {
+        std::cerr << "super_resolve: interrupted, no output written\n";
+        return 130;
+      }
+      if(out.empty())
+        throw psr::File_error("the " + method + " upsampling produced no point");
+      psr::write_point_set(output, out);
+      if(!quiet)
+        std::cout << method << ": wrote " << out.size() << " points to " << output << " in "
+                  << std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() << " s\n";
+      return 0;
+    }
     psr::Report report;
     psr::Oriented_points out = psr::super_resolve(in.points, o, &report);
     if(tty)

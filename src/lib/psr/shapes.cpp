@@ -59,6 +59,8 @@ Vec3 Shape::normal(double s, double t) const
     derivatives(*this, s, t + 1e-4 * (t1 - t0) * (t < 0.5 * (t0 + t1) ? 1 : -1), Xs, Xt);
     n = Xs.cross(Xt);
   }
+  if(n.dot(outside(s, t)) < 0)
+    n = -n;
   return n.normalized();
 }
 
@@ -200,6 +202,7 @@ public:
       : m_name(std::move(name)), m_base(std::move(base)), m_base_normal(std::move(base_normal)), m_h(std::move(h))
   {}
   std::string name() const override { return m_name; }
+  Vec3 outside(double s, double t) const override { return m_base_normal(s, t); }
   Vec3 position(double s, double t) const override
   {
     const Vec3 b = m_base(s, t);

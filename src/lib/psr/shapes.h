@@ -34,6 +34,8 @@ public:
   virtual std::string name() const = 0;
   /// position on the surface at parameters (s, t)
   virtual Vec3 position(double s, double t) const = 0;
+  /// a direction on the outer side of the surface at (s, t), to orient normals (zero: as parametrised)
+  virtual Vec3 outside(double, double) const { return Vec3::Zero(); }
   double s0 = 0, s1 = 1, t0 = 0, t1 = 1;
   bool periodic_s = false, periodic_t = false;
   /// the period of the texture in units of length (0: no texture); used to choose sampling densities

@@ -25,6 +25,9 @@ struct Patch_parameters
   double radius = 0;  ///< patch radius r: neighbours of the quadric fit, half-width of the grids
   int lr_side = 0;    ///< m_lr
   bool robust = true; ///< L1 (IRLS, weighted median) instead of L2
+  /// heights over the quadric (the paper's descriptor); false: over the tangent plane (the
+  /// "plane+height" descriptor the paper compares with)
+  bool quadric = true;
 
   double lr_bin_width() const { return 2. * radius / lr_side; }
   /// tangential scale of the descriptor's Gaussian weights: the paper's neighbourhood "comparable with
@@ -94,6 +97,8 @@ struct Patch_builder
     frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust);
     if(!frame.is_valid())
       return false;
+    if(!parameters.quadric)
+      frame.k1 = frame.k2 = 0;
     const double extent = parameters.sample_extent();
     ws.weighted.clear();
     for(std::uint32_t j : ws.neighbors)

@@ -92,10 +92,9 @@ inline Local_frame frame_from_quadric(const Local_frame& frame, const Eigen::Mat
     return out;
   // eigenvalues ascending: k2 then k1
   const double k2 = es.eigenvalues()[0], k1 = es.eigenvalues()[1];
-  const Eigen::Vector2d e1 = es.eigenvectors().col(1), e2 = es.eigenvectors().col(0);
-  Vec3 t1l = (e1.x() * Xu + e1.y() * Xv).normalized();
-  Vec3 t2l = nl.cross(t1l).normalized(); // right-handed, orthogonal even if e2 is not exactly
-  (void)e2;
+  // the direction of k1; t2 follows from the normal, right-handed and orthogonal
+  const Eigen::Vector2d e1 = es.eigenvectors().col(1);
+  const Vec3 t1l = (e1.x() * Xu + e1.y() * Xv).normalized();
   out.origin = frame.to_world(Vec3(0, 0, f));
   out.n = (nl.x() * frame.t1 + nl.y() * frame.t2 + nl.z() * frame.n).normalized();
   out.t1 = (t1l.x() * frame.t1 + t1l.y() * frame.t2 + t1l.z() * frame.n).normalized();

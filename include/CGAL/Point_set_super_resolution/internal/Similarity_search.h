@@ -268,14 +268,22 @@ public:
   void query(std::uint32_t query_set, std::uint32_t i, double radius, std::size_t k, std::vector<Match>& out,
              std::vector<std::uint32_t>* out_sets = nullptr) const
   {
+    const Patch_set& qs = *m_sets[query_set];
+    query_descriptor(qs.descriptor(i), qs.descriptor_valid(i), radius, k, query_set, i, out, out_sets);
+  }
+
+  /// The same for any descriptor `a` (with validity `va`) on the same grid, excluding patch
+  /// `exclude_patch` of set `exclude_set` (pass an out-of-range set to exclude nothing).
+  void query_descriptor(const float* a, const std::uint8_t* va, double radius, std::size_t k, std::uint32_t exclude_set,
+                        std::uint32_t exclude_patch, std::vector<Match>& out,
+                        std::vector<std::uint32_t>* out_sets = nullptr) const
+  {
     out.clear();
     if(out_sets)
       out_sets->clear();
     if(k == 0 || size() == 0)
       return;
-    const Patch_set& qs = *m_sets[query_set];
-    const float* a = qs.descriptor(i);
-    const std::uint8_t* va = qs.descriptor_valid(i);
+    const std::uint32_t query_set = exclude_set, i = exclude_patch;
     struct Candidate
     {
       double d;

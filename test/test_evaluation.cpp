@@ -1,0 +1,146 @@
+// The evaluation library: generators, metrics, degradation and baselines, on known answers.
+
+#include "psr/baselines.h"
+#include "psr/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace {
+psr::Oriented_points noisy_sphere(std::size_t n, double R, double noise, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> G(0, 1);
+  psr::Oriented_points v;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    psr::Vec3 d(G(rng), G(rng), G(rng));
+    d.normalize();
+    v.push_back(psr::Oriented_point{R * d + noise * psr::Vec3(G(rng), G(rng), G(rng)), d});
+  }
+  return v;
+}
+double rms_sphere_error(const psr::Oriented_points& v, double R)
+{
+  std::vector<double> e;
+  for(const auto& p : v)
+    e.push_back(p.p.norm() - R);
+  return psr::rms(e);
+}
+} // namespace
+
+TEST(Shapes, SamplesLieOnTheirSurfaceWithUnitOrientedNormals)
+{
+  for(const std::string& name : psr::shape_names())
+  {
+    auto shape = psr::make_shape(name, 0.1, 0.01);
+    const psr::Oriented_points pts = shape->sample(2000, 1);
+    ASSERT_EQ(pts.size(), 2000u) << name;
+    double worst = 0;
+    for(const psr::Oriented_point& p : pts)
+    {
+      worst = std::max(worst, shape->distance(p.p));
+      ASSERT_NEAR(p.n.norm(), 1., 1e-9) << name;
+    }
+    EXPECT_LT(worst, 1e-6 * shape->diagonal()) << name;
+    // the distance function is right off the surface too: along the normal
+    const psr::Oriented_point& p = pts[17];
+    EXPECT_NEAR(shape->distance(p.p + 0.002 * p.n), 0.002, 1e-4) << name;
+  }
+  // outward normals on closed shapes: they point away from the centroid on average
+  for(const std::string& name : {"bumpy-sphere", "smooth-torus"})
+  {
+    auto shape = psr::make_shape(name, 0.1, 0.01);
+    const psr::Oriented_points pts = shape->sample(2000, 2);
+    int outward = 0;
+    for(const psr::Oriented_point& p : pts)
+    {
+      const psr::Vec3 radial(p.p.x(), p.p.y(), name == std::string("bumpy-sphere") ? p.p.z() : 0.);
+      psr::Vec3 axis = radial;
+      if(name == std::string("smooth-torus"))
+        axis = p.p - 0.6 * radial.normalized(); // from the tube's centre circle
+      outward += p.n.dot(axis) > 0;
+    }
+    EXPECT_EQ(outward, 2000) << name;
+  }
+  // uniform by area: as many samples on each half of the plane
+  auto plane = psr::make_sinusoid_plane(1., 0.1, 0.);
+  int left = 0;
+  for(const auto& p : plane->sample(20000, 3))
+    left += p.p.x() < 0.5;
+  EXPECT_NEAR(left, 10000, 400);
+}
+
+TEST(Metrics, KnownAnswers)
+{
+  auto shape = psr::make_shape("bumpy-sphere", 0.1, 0.);
+  const psr::Oriented_points truth = shape->sample(5000, 4);
+  auto dist = [&](const psr::Vec3& q) { return shape->distance(q); };
+  const psr::Metrics self = psr::measure(truth, truth, dist);
+  EXPECT_NEAR(self.coverage, 0., 1e-12);
+  EXPECT_LT(self.accuracy, 1e-7);
+  EXPECT_LT(self.mean_normal_error_deg, 1e-6);
+  // every point moved out by 0.01 along its normal: accuracy 0.01 and p99 0.01
+  psr::Oriented_points moved = truth;
+  for(auto& p : moved)
+    p.p += 0.01 * p.n;
+  const psr::Metrics off = psr::measure(moved, truth, dist);
+  EXPECT_NEAR(off.accuracy, 0.01, 1e-5);
+  EXPECT_NEAR(off.p99, 0.01, 1e-5);
+  EXPECT_NEAR(off.coverage, 0.01, 1e-5);
+}
+
+TEST(Degradation, KeepsAFractionAddsNoiseAndOrientsNormals)
+{
+  auto shape = psr::make_shape("knurled-torus", 0.1, 0.005);
+  const psr::Oriented_points truth = shape->sample(20000, 5);
+  psr::Degradation d;
+  d.keep_fraction = 0.1;
+  d.noise_fraction = 0.001;
+  const psr::Oriented_points a = psr::degrade(truth, shape->diagonal(), d),
+                             b = psr::degrade(truth, shape->diagonal(), d);
+  EXPECT_NEAR(double(a.size()), 2000., 150.);
+  ASSERT_EQ(a.size(), b.size());
+  for(std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_EQ(a[i].p, b[i].p); // seeded
+  std::vector<double> e;
+  for(const auto& p : a)
+    e.push_back(shape->distance(p.p));
+  // isotropic noise sigma: the distance to the surface has RMS about sigma
+  EXPECT_NEAR(psr::rms(e) / (0.001 * shape->diagonal()), 1., 0.2);
+}
+
+TEST(Baselines, ApssReproducesASphereExactly)
+{
+  const double R = 0.7;
+  const psr::Oriented_points in = noisy_sphere(3000, R, 0., 6);
+  const psr::Oriented_points cand = noisy_sphere(500, R * 1.01, 0.002, 7);
+  const psr::Oriented_points out = psr::apss_project(in, cand);
+  ASSERT_GE(out.size(), 495u);
+  EXPECT_LT(rms_sphere_error(out, R), 1e-9);
+  for(const auto& p : out)
+    ASSERT_GT(p.n.dot(p.p.normalized()), 1. - 1e-9);
+}
+
+TEST(Baselines, MlsProjectionsDenoiseANoisySphere)
+{
+  const double R = 0.7, noise = 0.004;
+  const psr::Oriented_points in = noisy_sphere(6000, R, noise, 8);
+  const double input_error = rms_sphere_error(in, R);
+  const psr::Oriented_points cand = psr::near_surface_candidates(in, 6000);
+  const psr::Oriented_points apss = psr::apss_project(in, cand), rimls = psr::rimls_project(in, cand);
+  EXPECT_GT(apss.size(), 5900u);
+  EXPECT_GT(rimls.size(), 5900u);
+  EXPECT_LT(rms_sphere_error(apss, R), 0.5 * input_error);
+  EXPECT_LT(rms_sphere_error(rimls, R), 0.6 * input_error);
+}
+
+TEST(Baselines, EdgeAwareUpsamplingReachesTheSize)
+{
+  const psr::Oriented_points in = noisy_sphere(2000, 0.7, 0., 9);
+  const psr::Oriented_points out = psr::edge_aware_upsample(in, 6000);
+  EXPECT_GE(out.size(), 5000u);
+  EXPECT_LT(rms_sphere_error(out, 0.7), 0.01);
+}
