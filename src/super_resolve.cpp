@@ -37,6 +37,7 @@ const char* usage =
     "                         (baselines make --output-size points, default 4 times the input)\n"
     "  --output-size N        exact number of output points (default: natural density)\n"
     "  --threads T            threads (default: all cores)\n"
+    "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
     "  --quiet                print nothing but errors\n"
@@ -80,6 +81,7 @@ int main(int argc, char** argv)
   psr::Qsr_options o;
   bool quiet = false;
   std::string method = "qsr";
+  bool outliers = false;
   try
   {
     for(int i = 1; i < argc; ++i)
@@ -118,6 +120,8 @@ int main(int argc, char** argv)
         if(std::find(names.begin(), names.end(), method) == names.end())
           throw Usage_error("unknown method '" + method + "' (qsr, apss, rimls, ear or local-fit)");
       }
+      else if(a == "--remove-outliers")
+        outliers = true;
       else if(a == "--no-robust")
         o.robust = false;
       else if(a == "--no-registration")
@@ -182,6 +186,12 @@ int main(int argc, char** argv)
                   << (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string())
                   << "\n";
     }
+    if(outliers)
+    {
+      const std::size_t removed = psr::remove_outliers(in.points);
+      if(!quiet)
+        std::cout << "removed " << removed << " outliers (CGAL::remove_outliers, 24 neighbours)\n";
+    }
     int last_percent = -1;
     o.callback = [&](double f) {
       if(tty)
@@ -244,6 +254,8 @@ int main(int argc, char** argv)
                 << ", at most " << report.maximum_number_of_similar_patches << " similar patches"
                 << (report.robust ? ", robust" : ", least squares") << (report.registration ? ", registered" : "")
                 << ", " << report.number_of_threads << " threads\n";
+      if(report.number_of_duplicate_points)
+        std::cout << "warning: ignored " << report.number_of_duplicate_points << " duplicated points\n";
       if(report.number_of_dropped_points)
         std::cout << "warning: ignored " << report.number_of_dropped_points
                   << " points with non-finite coordinates or zero normals\n";
@@ -259,6 +271,13 @@ int main(int argc, char** argv)
                 << ", x" << double(out.size()) / double(in.points.size()) << ") in " << total << " s\n";
     }
     return 0;
+  }
+  catch(const std::bad_alloc&)
+  {
+    if(tty)
+      std::fprintf(stderr, "\r    \r");
+    std::cerr << "super_resolve: out of memory (try fewer output points or smaller grids)\n";
+    return 1;
   }
   catch(const std::exception& e)
   {

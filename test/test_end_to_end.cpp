@@ -7,6 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <random>
 
 namespace {
 
@@ -100,4 +103,70 @@ TEST(EndToEnd, FilesRoundTrip)
   EXPECT_THROW(psr::read_point_set("/nonexistent/file.xyz"), psr::File_error);
   EXPECT_THROW(psr::read_point_set(::testing::TempDir()), psr::File_error);
   EXPECT_THROW(psr::write_point_set("/nonexistent-dir/out.xyz", pts), psr::File_error);
+}
+
+TEST(Fuzz, ReadersNeverCrashOnMangledFiles)
+{
+  // a bounded, seeded corpus: valid files, truncated, bytes flipped, garbage; every read either succeeds
+  // or throws File_error
+  auto shape = psr::make_shape("bumpy-sphere", 0.1, 0.01);
+  const psr::Oriented_points pts = shape->sample(300, 4);
+  const std::string dir = ::testing::TempDir();
+  std::mt19937 rng(5);
+  std::vector<std::string> seeds;
+  for(const std::string ext : {".xyz", ".ply"})
+  {
+    const std::string path = dir + "/seed" + ext;
+    psr::write_point_set(path, pts);
+    std::ifstream in(path, std::ios::binary);
+    seeds.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  seeds.push_back("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  int reads = 0, errors = 0;
+  for(int k = 0; k < 300; ++k)
+  {
+    const std::size_t which = k % seeds.size();
+    std::string data = seeds[which];
+    switch(k % 5)
+    {
+    case 0:
+      data.resize(rng() % (data.size() + 1));
+      break;
+    case 1:
+      for(int f = 0; f < 20; ++f)
+        data[rng() % data.size()] = static_cast<char>(rng());
+      break;
+    case 2:
+      data.insert(rng() % data.size(), "garbage 1 2 nan inf -\n\x01\xff");
+      break;
+    case 3:
+      data = std::string(rng() % 2000, '\0');
+      for(char& c : data)
+        c = static_cast<char>(rng());
+      break;
+    default:
+      break;
+    }
+    const std::string ext = which == 0 ? ".xyz" : which == 1 ? ".ply" : ".off";
+    const std::string path = dir + "/fuzz" + std::to_string(k) + ext;
+    {
+      std::ofstream out(path, std::ios::binary);
+      out << data;
+    }
+    try
+    {
+      const psr::Read_result r = psr::read_point_set(path);
+      ++reads;
+      for(const auto& p : r.points)
+        (void)p.p.sum();
+    }
+    catch(const psr::File_error&)
+    {
+      ++errors;
+    }
+    std::remove(path.c_str());
+  }
+  EXPECT_EQ(reads + errors, 300);
+  EXPECT_GT(errors, 0);
+  EXPECT_GT(reads, 0);
 }

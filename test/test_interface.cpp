@@ -195,3 +195,84 @@ TEST(Interface, InputIsNotModified)
   for(std::size_t i = 0; i < in.size(); ++i)
     ASSERT_EQ(copy[i].first, in[i].first);
 }
+
+namespace {
+std::vector<PN> transformed(const std::vector<PN>& in, double scale, double offset)
+{
+  std::vector<PN> v;
+  for(const PN& p : in)
+    v.emplace_back(K::Point_3(scale * p.first.x() + offset, scale * p.first.y() + offset, scale * p.first.z() + offset),
+                   p.second);
+  return v;
+}
+/// RMS of |distance to the centre / radius - 1| of points mapped back to the unit sphere
+double sphere_error(const std::vector<PN>& v, double scale, double offset)
+{
+  double s = 0;
+  for(const PN& p : v)
+  {
+    const double x = (p.first.x() - offset) / scale, y = (p.first.y() - offset) / scale,
+                 z = (p.first.z() - offset) / scale;
+    s += std::pow(std::sqrt(x * x + y * y + z * z) - 1., 2);
+  }
+  return std::sqrt(s / double(v.size()));
+}
+} // namespace
+
+TEST(Robustness, SameResultFarFromTheOriginAndAtAnyScale)
+{
+  const auto base = bumpy_sphere(3000, 10);
+  PSR::Super_resolution_report r0;
+  const auto ref = run(base, PSR::parameters::report(&r0).point_map(pm).normal_map(nm));
+  const double e0 = sphere_error(ref, 1., 0.);
+  for(const auto& so : std::vector<std::pair<double, double>>{{1., 1e7}, {1e-6, 0.}, {1e6, 0.}, {1e-6, 1.}})
+  {
+    PSR::Super_resolution_report r;
+    const auto out =
+        run(transformed(base, so.first, so.second), PSR::parameters::report(&r).point_map(pm).normal_map(nm));
+    ASSERT_FALSE(out.empty());
+    EXPECT_NEAR(double(out.size()), double(ref.size()), 0.02 * double(ref.size())) << so.first << " " << so.second;
+    EXPECT_NEAR(r.patch_radius / so.first, r0.patch_radius, 1e-3 * r0.patch_radius);
+    EXPECT_EQ(r.number_of_low_resolution_bins, r0.number_of_low_resolution_bins);
+    EXPECT_LT(sphere_error(out, so.first, so.second), 1.1 * e0 + 1e-6) << so.first << " " << so.second;
+  }
+}
+
+TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
+{
+  const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
+  // a perfectly flat plane: every quadric is flat, every patch similar to every other
+  std::vector<PN> plane;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0, 1);
+  for(int i = 0; i < 3000; ++i)
+    plane.emplace_back(K::Point_3(U(rng), U(rng), 0), K::Vector_3(0, 0, 1));
+  const auto out = run(plane, np);
+  ASSERT_GT(out.size(), plane.size());
+  for(const PN& p : out)
+  {
+    ASSERT_NEAR(p.first.z(), 0., 1e-9);
+    ASSERT_GT(p.second.z(), 0.999999);
+  }
+  // every point twice
+  auto twice = bumpy_sphere(2000, 12);
+  const auto copy = twice;
+  twice.insert(twice.end(), copy.begin(), copy.end());
+  const auto d = run(twice, np);
+  ASSERT_FALSE(d.empty());
+  EXPECT_LT(sphere_error(d, 1., 0.), 0.01);
+  // 5% far outliers, no preprocessing: a valid output, mostly on the surface
+  auto noisy = bumpy_sphere(3000, 13);
+  std::normal_distribution<double> G(0, 1);
+  for(int i = 0; i < 150; ++i)
+  {
+    K::Vector_3 v(G(rng), G(rng), G(rng));
+    noisy.emplace_back(CGAL::ORIGIN + 3. * v, K::Vector_3(0, 0, 1));
+  }
+  const auto o = run(noisy, np);
+  ASSERT_FALSE(o.empty());
+  std::size_t near = 0;
+  for(const PN& p : o)
+    near += std::abs(std::sqrt((p.first - CGAL::ORIGIN).squared_length()) - 1.) < 0.02;
+  EXPECT_GT(double(near), 0.95 * double(o.size()));
+}

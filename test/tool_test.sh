@@ -56,6 +56,32 @@ expect_error "input and output the same file" 2 "$dir/same.xyz" -o "$dir/same.xy
 check "input left unchanged" "cmp -s '$dir/in.xyz' '$dir/same.xyz'"
 check "no partial or temporary output left" "[ -z \"\$(ls -A '$dir' | grep -E '^e[0-9]|\\.tmp')\" ]"
 
+# 5% far outliers: removed by --remove-outliers, and the output stays on the surface
+"$gen" knurled-torus "$dir/outl.xyz" --points 3000 --period 0.05 --amplitude 0.004 --outliers 0.05 > /dev/null
+out=$("$tool" "$dir/outl.xyz" -o "$dir/outl_out.xyz" --remove-outliers 2>&1); rc=$?
+removed=$(echo "$out" | sed -n 's/^removed \([0-9]*\) outliers.*/\1/p')
+check "removes outliers ($removed of 148)" "[ $rc -eq 0 ] && [ -n '$removed' ] && [ '$removed' -ge 120 ] && [ '$removed' -le 160 ]"
+
+# a memory limit: refused with a message or done, never killed
+"$gen" knurled-torus "$dir/large.xyz" --points 150000 --keep 1 --period 0.01 --amplitude 0.001 > /dev/null
+err=$( (ulimit -v 600000; "$tool" "$dir/large.xyz" -o "$dir/large_out.xyz" --quiet) 2>&1 ); rc=$?
+check "under ulimit -v: refusal with a message or success (exit $rc: $err)" "[ $rc -eq 0 ] || { [ $rc -eq 1 ] && echo \"\$err\" | grep -q 'memory'; }"
+check "no partial output under the memory limit" "[ $rc -eq 0 ] || [ ! -e '$dir/large_out.xyz' ]"
+
+# random options: always an exit code of the tool's own, never a signal
+head -n 400 "$dir/in.xyz" > "$dir/small.xyz"
+opts=(--patch-radius --similarity-radius --lr-bins --sr-bins --max-similar --output-size --threads --method -o)
+vals=(0 -1 1 2 3 0.01 1e9 nan inf abc 64 300 qsr apss rimls ear local-fit "" "$dir/fz.xyz" "$dir/fz.ply")
+bad=0
+RANDOM=7
+for k in $(seq 1 60); do
+  args=("$dir/small.xyz" -o "$dir/fz.xyz")
+  for j in 1 2 3; do args+=("${opts[RANDOM % ${#opts[@]}]}" "${vals[RANDOM % ${#vals[@]}]}"); done
+  timeout 60 "$tool" "${args[@]}" --quiet > /dev/null 2>&1; rc=$?
+  if [ $rc -ge 124 ]; then bad=$((bad + 1)); echo "  exit $rc for: ${args[*]}"; fi
+done
+check "60 random option sets end with the tool's own exit codes" "[ $bad -eq 0 ]"
+
 # SIGINT: a clean stop, no output file
 "$gen" knurled-torus "$dir/big.xyz" --points 40000 --period 0.02 --amplitude 0.002 > /dev/null
 "$tool" "$dir/big.xyz" -o "$dir/int.xyz" --quiet & pid=$!

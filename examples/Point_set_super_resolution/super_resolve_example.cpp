@@ -57,7 +57,7 @@ int main(int argc, char** argv)
   if(!CGAL::IO::write_points(argv[2], output,
                              CGAL::parameters::point_map(CGAL::First_of_pair_property_map<Point_with_normal>())
                                  .normal_map(CGAL::Second_of_pair_property_map<Point_with_normal>())
-                                 .stream_precision(9)))
+                                 .stream_precision(17)))
   {
     std::cerr << "cannot write " << argv[2] << "\n";
     return 1;

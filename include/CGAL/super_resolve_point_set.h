@@ -8,6 +8,7 @@
 
 #include <CGAL/Point_set_super_resolution/parameters.h>
 #include <CGAL/Point_set_super_resolution/internal/Descriptor.h>
+#include <CGAL/Point_set_super_resolution/internal/Memory.h>
 #include <CGAL/Point_set_super_resolution/internal/Parallel.h>
 #include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
 #include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
@@ -17,7 +18,6 @@
 #include <CGAL/Named_function_parameters.h>
 #include <CGAL/Point_set_processing_3/internal/Callback_wrapper.h>
 #include <CGAL/boost/graph/named_params_helper.h>
-#include <CGAL/compute_average_spacing.h>
 #include <CGAL/Real_timer.h>
 #include <CGAL/tags.h>
 
@@ -72,15 +72,34 @@ inline void check_settings(const Settings& s)
     throw Invalid_parameter("number_of_threads", "must be positive (or 0 for all available)");
 }
 
-/// Mean distance to the 6 nearest neighbours, with CGAL's function (sequential: CGAL's parallel
-/// version needs TBB, which this package does not use).
-inline double average_spacing(const std::vector<Vec3>& points)
+/// The average spacing: per point, the quantity `CGAL::compute_average_spacing()` averages with 6
+/// neighbours (the distances to the point itself and its 6 nearest neighbours, averaged over 7), over the
+/// points whose own spacing is at most 4 times the median one. On clean data no point is left out and
+/// it is CGAL's value; far outliers, whose spacing is huge, do not inflate it.
+inline double average_spacing(const std::vector<Vec3>& points, const Point_index& index)
 {
-  std::vector<Local_kernel::Point_3> pts;
-  pts.reserve(points.size());
-  for(const Vec3& p : points)
-    pts.emplace_back(p.x(), p.y(), p.z());
-  return CGAL::compute_average_spacing<CGAL::Sequential_tag>(pts, 6);
+  std::vector<double> sp(points.size());
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  for(std::size_t i = 0; i < points.size(); ++i)
+  {
+    index.knn_query(points[i], 7, nn); // the point itself and 6 neighbours, averaged over 7 as CGAL does
+    double sum = 0;
+    for(const auto& d : nn)
+      sum += std::sqrt(d.second);
+    sp[i] = nn.empty() ? 0. : sum / double(nn.size());
+  }
+  std::vector<double> sorted = sp;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double cap = 4. * sorted[sorted.size() / 2];
+  double sum = 0;
+  std::size_t count = 0;
+  for(double x : sp)
+    if(x <= cap)
+    {
+      sum += x;
+      ++count;
+    }
+  return count ? sum / double(count) : 0.;
 }
 
 /// Refuses point sets that span less than a surface: too few, identical or collinear points.
@@ -121,13 +140,13 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   const int threads = s.threads;
 
   // parameters from the data
-  const double spacing = average_spacing(points);
+  Point_index index(points);
+  const double spacing = average_spacing(points, index);
   if(!(spacing > 0) || !std::isfinite(spacing))
-    throw Invalid_input("the average spacing of the points is zero: all points are duplicates");
+    throw Invalid_input("the average spacing of the points is zero");
   report.average_spacing = spacing;
   if(s.patch_radius == 0)
     s.patch_radius = 3. * spacing;
-  Point_index index(points);
   if(s.lr_side == 0)
   {
     // m_lr^2 = the mean number of points within the patch radius (paper section 7.1)
@@ -143,6 +162,32 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     s.lr_side = std::max(3, std::min(16, static_cast<int>(std::lround(std::sqrt(sum / double(cnt))))));
     if(s.sr_side > 0 && s.sr_side < s.lr_side)
       s.lr_side = s.sr_side;
+  }
+  {
+    // refuse what cannot fit, before the large allocations
+    std::vector<std::uint32_t> nb;
+    const std::size_t stride = std::max<std::size_t>(1, n / 200);
+    double gathered = 0, cnt = 0;
+    Patch_parameters probe;
+    probe.radius = s.patch_radius;
+    probe.lr_side = s.lr_side;
+    for(std::size_t i = 0; i < n; i += stride, ++cnt)
+    {
+      index.radius_query(points[i], probe.gather_radius(), nb);
+      gathered += double(nb.size());
+    }
+    const int sr_bound = s.sr_side > 0 ? s.sr_side : 2 * s.lr_side;
+    const double output_bound = s.output_count > 0
+                                    ? double(s.output_count)
+                                    : 1.3 * double(n) * double(sr_bound * sr_bound) / double(s.lr_side * s.lr_side);
+    const double need = estimated_peak_bytes(n, gathered / cnt, s.lr_side, sr_bound, s.max_similar,
+                                             static_cast<std::size_t>(output_bound));
+    const double have = available_bytes();
+    if(need > have)
+      throw Insufficient_memory("this run needs about " + gibibytes(need) + " and " + gibibytes(have) +
+                                " are available (" + std::to_string(n) + " points, " + std::to_string(sr_bound) +
+                                "^2 fine bins, " + std::to_string(static_cast<std::size_t>(output_bound)) +
+                                " output points)");
   }
   Patch_parameters pp;
   pp.radius = s.patch_radius;
@@ -282,14 +327,21 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   // stage 5: candidates projected onto the super-resolved surface
   progress.begin_stage(0.75, 0.2);
   // the surface's area, from the density at each input point: pi d_8^2 / 8 per point
+  // (each share clamped to 4 times the median share, so that outliers do not inflate it)
   double area = 0;
   {
+    std::vector<double> share(n);
     std::vector<std::pair<std::uint32_t, double>> nn;
     for(std::size_t i = 0; i < n; ++i)
     {
       index.knn_query(points[i], 9, nn); // the point itself and 8 neighbours
-      area += CGAL_PI * nn.back().second / 8.;
+      share[i] = CGAL_PI * nn.back().second / 8.;
     }
+    std::vector<double> sorted = share;
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+    const double cap = 4. * sorted[n / 2];
+    for(double a : share)
+      area += std::min(a, cap);
   }
   const double d_sr = surface.grid.bin_width;
   const double natural = area / (d_sr * d_sr); // one point per fine bin
@@ -383,9 +435,43 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
     pts.push_back(points[i]);
     nrm.push_back(normals[i] / len);
   }
+  // exact duplicates carry no information and would halve the average spacing: keep the first of each
+  std::size_t duplicates = 0;
+  {
+    std::vector<std::uint32_t> order(pts.size());
+    for(std::size_t i = 0; i < order.size(); ++i)
+      order[i] = static_cast<std::uint32_t>(i);
+    auto less = [&](std::uint32_t a, std::uint32_t b) {
+      const Vec3 &p = pts[a], &q = pts[b];
+      return p.x() < q.x() ||
+             (p.x() == q.x() && (p.y() < q.y() || (p.y() == q.y() && (p.z() < q.z() || (p.z() == q.z() && a < b)))));
+    };
+    std::sort(order.begin(), order.end(), less);
+    std::vector<std::uint8_t> keep(pts.size(), 1);
+    for(std::size_t k = 1; k < order.size(); ++k)
+      if(pts[order[k]] == pts[order[k - 1]])
+      {
+        keep[order[k]] = 0;
+        ++duplicates;
+      }
+    if(duplicates > 0)
+    {
+      std::size_t w = 0;
+      for(std::size_t i = 0; i < pts.size(); ++i)
+        if(keep[i])
+        {
+          pts[w] = pts[i];
+          nrm[w] = nrm[i];
+          ++w;
+        }
+      pts.resize(w);
+      nrm.resize(w);
+    }
+  }
   report = Super_resolution_report();
   report.number_of_input_points = points.size();
   report.number_of_dropped_points = dropped;
+  report.number_of_duplicate_points = duplicates;
   Progress progress(callback);
   out_points.clear();
   out_normals.clear();
@@ -528,6 +614,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
    message names it).
    \throws CGAL::Point_set_super_resolution::Invalid_input if the points hold no surface to fit: fewer
    than 10 valid points, all identical or collinear, or no patch radius holding enough points.
+   \throws CGAL::Point_set_super_resolution::Insufficient_memory if the run's estimated memory exceeds
+   what is available (the machine's available memory, or the process's address-space limit).
 */
 template <typename ConcurrencyTag, typename PointRange, typename OutputIterator,
           typename NamedParameters = parameters::Default_named_parameters>

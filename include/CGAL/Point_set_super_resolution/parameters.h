@@ -49,6 +49,16 @@ public:
 };
 
 /// \ingroup PkgPointSetSuperResolutionRef
+/// Thrown before any large allocation when the estimated memory of the run exceeds what the machine,
+/// or the process's address-space limit, makes available. Fewer output points, smaller grids or fewer
+/// similar patches need less.
+class Insufficient_memory : public Super_resolution_error
+{
+public:
+  explicit Insufficient_memory(const std::string& why) : Super_resolution_error("insufficient memory: " + why) {}
+};
+
+/// \ingroup PkgPointSetSuperResolutionRef
 /// What a call of `CGAL::super_resolve_point_set()` did: the parameters it used (defaults resolved),
 /// the counts and the wall time of each stage. Pass a pointer to one with the named parameter `report`.
 struct Super_resolution_report
@@ -65,10 +75,11 @@ struct Super_resolution_report
   int number_of_threads = 1;
   // counts
   std::size_t number_of_input_points = 0;
-  std::size_t number_of_dropped_points = 0;  ///< non-finite input points or normals, ignored
-  std::size_t number_of_patches = 0;         ///< input points whose local fit succeeded
-  double mean_number_of_similar_patches = 0; ///< mean count, self excluded
-  double mean_similarity_weight_sum = 0;     ///< the paper's K (self included)
+  std::size_t number_of_dropped_points = 0;   ///< non-finite input points or normals, ignored
+  std::size_t number_of_duplicate_points = 0; ///< exact duplicates of an earlier point, ignored
+  std::size_t number_of_patches = 0;          ///< input points whose local fit succeeded
+  double mean_number_of_similar_patches = 0;  ///< mean count, self excluded
+  double mean_similarity_weight_sum = 0;      ///< the paper's K (self included)
   std::size_t number_of_candidates = 0;
   std::size_t number_of_output_points = 0;
   bool cancelled = false;

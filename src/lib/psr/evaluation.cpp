@@ -8,7 +8,9 @@
 #include <CGAL/Point_set_super_resolution/internal/Point_index.h>
 #include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
 #include <CGAL/jet_estimate_normals.h>
+#include <CGAL/compute_average_spacing.h>
 #include <CGAL/mst_orient_normals.h>
+#include <CGAL/remove_outliers.h>
 #include <CGAL/property_map.h>
 
 #include <algorithm>
@@ -75,6 +77,31 @@ std::size_t orient_normals_mst(Oriented_points& points, unsigned int k)
   for(const PN& p : v)
     points.push_back(from_cgal(p));
   return unoriented;
+}
+
+std::size_t remove_outliers(Oriented_points& points, unsigned int k)
+{
+  if(points.size() <= k)
+    return 0;
+  // indices carried along, so that the kept points keep their order
+  typedef std::pair<K::Point_3, std::size_t> PI;
+  std::vector<PI> v;
+  for(std::size_t i = 0; i < points.size(); ++i)
+    v.emplace_back(K::Point_3(points[i].p.x(), points[i].p.y(), points[i].p.z()), i);
+  const auto pm = CGAL::First_of_pair_property_map<PI>();
+  const double spacing = CGAL::compute_average_spacing<CGAL::Sequential_tag>(v, 6, CGAL::parameters::point_map(pm));
+  auto first_removed = CGAL::remove_outliers<CGAL::Sequential_tag>(
+      v, k, CGAL::parameters::point_map(pm).threshold_percent(5.).threshold_distance(2. * spacing));
+  std::vector<std::uint8_t> keep(points.size(), 0);
+  for(auto it = v.begin(); it != first_removed; ++it)
+    keep[it->second] = 1;
+  Oriented_points kept;
+  for(std::size_t i = 0; i < points.size(); ++i)
+    if(keep[i])
+      kept.push_back(points[i]);
+  const std::size_t removed = points.size() - kept.size();
+  points.swap(kept);
+  return removed;
 }
 
 Oriented_points degrade(const Oriented_points& truth, double diagonal, const Degradation& d)

@@ -32,6 +32,11 @@ void estimate_normals(Oriented_points& points, unsigned int k);
 /// that could not be oriented.
 std::size_t orient_normals_mst(Oriented_points& points, unsigned int k);
 
+/// Removes outliers with CGAL::remove_outliers (the paper's preprocessing): at most 5% of the points,
+/// only those whose mean distance to their `k` nearest neighbours exceeds 2 average spacings. Keeps
+/// the order of the others; returns the number removed.
+std::size_t remove_outliers(Oriented_points& points, unsigned int k = 24);
+
 struct Metrics
 {
   double coverage = 0;              ///< RMSE from each ground-truth point to its nearest output point

@@ -193,7 +193,7 @@ void write_point_set(const std::string& path, const Oriented_points& points)
     bool ok = true;
     if(ext == ".xyz")
     {
-      out << std::setprecision(9);
+      out << std::setprecision(17); // round-trip exact, also far from the origin
       for(const Oriented_point& p : points)
         out << p.p.x() << ' ' << p.p.y() << ' ' << p.p.z() << ' ' << p.n.x() << ' ' << p.n.y() << ' ' << p.n.z()
             << '\n';

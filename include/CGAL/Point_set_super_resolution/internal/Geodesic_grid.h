@@ -74,7 +74,7 @@ inline bool quadric_foot_point(const Local_frame& f, const Vec3& l, double& x, d
     const double change = std::abs(nx - x) + std::abs(ny - y);
     x = nx;
     y = ny;
-    if(change < 1e-12 * (1. + std::abs(x) + std::abs(y)))
+    if(change <= 1e-13 * (std::abs(x) + std::abs(y)))
       break;
   }
   return std::isfinite(x) && std::isfinite(y);

@@ -52,24 +52,30 @@ struct Local_frame
   Vec3 local_quadric_normal(double x, double y) const { return Vec3(-k1 * x, -k2 * y, 1.).normalized(); }
 };
 
-/// Weighted least squares fit of `z = a x^2 + b xy + c y^2 + d x + e y + f` to local points.
-inline bool fit_quadric_coefficients(const std::vector<Vec3>& local, const std::vector<double>& w,
+/// Weighted least squares fit of `z = a x^2 + b xy + c y^2 + d x + e y + f` to local points, solved in
+/// coordinates divided by `scale` (the patch radius) so that the conditioning does not depend on the
+/// data's units; the coefficients returned are in the original units.
+inline bool fit_quadric_coefficients(const std::vector<Vec3>& local, const std::vector<double>& w, double scale,
                                      Eigen::Matrix<double, 6, 1>& coef)
 {
+  const double is = 1. / scale;
   Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   for(std::size_t i = 0; i < local.size(); ++i)
   {
-    const double x = local[i].x(), y = local[i].y();
+    const double x = local[i].x() * is, y = local[i].y() * is;
     Eigen::Matrix<double, 6, 1> row;
     row << x * x, x * y, y * y, x, y, 1.;
     A.noalias() += w[i] * row * row.transpose();
-    rhs.noalias() += w[i] * local[i].z() * row;
+    rhs.noalias() += w[i] * (local[i].z() * is) * row;
   }
   Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
   if(ldlt.info() != Eigen::Success)
     return false;
   coef = ldlt.solve(rhs);
+  // Z = A X^2 + ... with X = x / s, Z = z / s: z = (A / s) x^2 + ... + D x + E y + s F
+  coef.head<3>() *= is;
+  coef[5] *= scale;
   return coef.allFinite();
 }
 
@@ -172,7 +178,7 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
     bool ok = true;
     for(int it = 0; it < inner && ok; ++it)
     {
-      ok = fit_quadric_coefficients(local, w, coef);
+      ok = fit_quadric_coefficients(local, w, radius, coef);
       if(!ok)
         break;
       if(robust)

@@ -110,7 +110,7 @@ inline void refine_registration(const Patch_set& source, const Height_field& fie
     if(used < 18)
       return;
     A.diagonal() *= 1.01;
-    A.diagonal().array() += 1e-12;
+    A.diagonal().array() += 1e-12 * A.diagonal().maxCoeff() + 1e-300;
     const V9 step = A.ldlt().solve(-rhs);
     if(!step.allFinite())
       return;

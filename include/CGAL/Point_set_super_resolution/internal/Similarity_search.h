@@ -173,7 +173,8 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
     evaluate(tu, tv, c, &JtJ, &Jtr, used);
     Eigen::Matrix3d A = JtJ;
     A.diagonal() *= (1. + lambda);
-    A.diagonal().array() += 1e-9;
+    // a regulariser relative to the system itself: heights are in the data's units, whatever they are
+    A.diagonal().array() += 1e-12 * JtJ.diagonal().maxCoeff() + 1e-300;
     const Eigen::Vector3d step = A.ldlt().solve(-Jtr);
     if(!step.allFinite())
       break;

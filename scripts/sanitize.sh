@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The library's tests under AddressSanitizer and UndefinedBehaviorSanitizer (after scripts/setup.sh).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_SANITIZE=ON -DPSR_BUILD_BENCHMARK=OFF \
+  > build-sanitize.log 2>&1 || { cat build-sanitize.log; exit 1; }
+echo "building the sanitizer build (log in build-sanitize.log)"
+cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end test_evaluation \
+  >> build-sanitize.log 2>&1 || { tail -n 50 build-sanitize.log; exit 1; }
+cd build-sanitize
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# everything but the long end-to-end comparisons, which the normal build runs
+ctest --output-on-failure -j 2 --timeout 900 -E "TexturedTorus|EndToEnd|^tool$|example|benchmark|table2"
