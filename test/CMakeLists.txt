@@ -15,15 +15,19 @@ add_test(NAME tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool_test.sh $<TARGE
 set_tests_properties(tool PROPERTIES TIMEOUT 300)
 
 add_test(NAME example COMMAND bash -c "$<TARGET_FILE:generate_shape> bumpy-sphere example_in.xyz --points 3000 && $<TARGET_FILE:super_resolve_example> example_in.xyz example_out.xyz && test -s example_out.xyz")
-add_test(NAME benchmark_quick COMMAND $<TARGET_FILE:super_resolution_benchmark> --quick --ablation)
-set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)
+
 
 add_executable(test_evaluation test_evaluation.cpp)
 target_link_libraries(test_evaluation PRIVATE psr_support GTest::gtest_main)
 gtest_discover_tests(test_evaluation DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+if(TARGET super_resolution_benchmark)
+add_test(NAME benchmark_quick COMMAND $<TARGET_FILE:super_resolution_benchmark> --quick --ablation)
+set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)
 
 # Table 2 in quick size: the quadric+height descriptor finds more cross-shape similar patches than the
 # plane+height one, at every similarity radius.
 add_test(NAME table2_quadric_beats_plane
          COMMAND bash -c "$<TARGET_FILE:super_resolution_benchmark> --quick --table2 | awk -F'|' '/^\\| [0-9]/ { n++; split($3, p, \" \"); split($4, q, \" \"); if (q[1] + 0 <= p[1] + 0) bad++ } END { print n \" radii, \" bad + 0 \" where plane+height found as many\"; exit !(n >= 5 && bad == 0) }'")
 set_tests_properties(table2_quadric_beats_plane PROPERTIES TIMEOUT 300)
+endif()

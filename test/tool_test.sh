@@ -49,6 +49,19 @@ printf '0 0 0 0 0 1\n1 0 0 0 0 1\n' > "$dir/two.xyz"
 expect_error "too few points" 1 "$dir/two.xyz" -o "$dir/e7.xyz"
 : > "$dir/empty.xyz"
 expect_error "empty file" 1 "$dir/empty.xyz" -o "$dir/e8.xyz"
+# a .ply with extra properties (intensity, colour) and a face element: read, extras ignored
+{
+  echo "ply"; echo "format ascii 1.0"; echo "element vertex $n_in"
+  echo "property float x"; echo "property float y"; echo "property float z"
+  echo "property float intensity"
+  echo "property float nx"; echo "property float ny"; echo "property float nz"
+  echo "property uchar red"; echo "property uchar green"; echo "property uchar blue"
+  echo "element face 0"; echo "property list uchar int vertex_indices"; echo "end_header"
+  awk '{ print $1, $2, $3, 0.5, $4, $5, $6, 10, 20, 30 }' "$dir/in.xyz"
+} > "$dir/extra.ply"
+out=$("$tool" "$dir/extra.ply" -o "$dir/extra_out.xyz" 2>&1); rc=$?
+check "reads a .ply with extra properties, with its normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'with normals'"
+
 head -c 200 "$dir/out.ply" > "$dir/truncated.ply"
 expect_error "truncated ply" 1 "$dir/truncated.ply" -o "$dir/e9.xyz"
 cp "$dir/in.xyz" "$dir/same.xyz"
