@@ -87,13 +87,14 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
   if(method == "input")
     out = c.input;
   else if(method == "local fit")
-    out = psr::local_fit_upsample(c.input, output_size);
-  else if(method == "APSS")
-    out = psr::apss_project(c.input, psr::near_surface_candidates(c.input, output_size));
-  else if(method == "RIMLS")
-    out = psr::rimls_project(c.input, psr::near_surface_candidates(c.input, output_size));
-  else if(method == "EAR")
-    out = psr::edge_aware_upsample(c.input, output_size);
+    out = psr::upsample("local-fit", c.input, output_size);
+  else if(method == "APSS" || method == "RIMLS" || method == "EAR")
+  {
+    std::string name = method;
+    for(char& ch : name)
+      ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    out = psr::upsample(name, c.input, output_size);
+  }
   else
   {
     psr::Qsr_options o = cfg.qsr;

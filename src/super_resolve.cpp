@@ -210,15 +210,7 @@ int main(int argc, char** argv)
     {
       const std::size_t count = o.output_size ? o.output_size : 4 * in.points.size();
       const auto t1 = std::chrono::steady_clock::now();
-      psr::Oriented_points out;
-      if(method == "apss")
-        out = psr::apss_project(in.points, psr::near_surface_candidates(in.points, count));
-      else if(method == "rimls")
-        out = psr::rimls_project(in.points, psr::near_surface_candidates(in.points, count));
-      else if(method == "ear")
-        out = psr::edge_aware_upsample(in.points, count);
-      else
-        out = psr::local_fit_upsample(in.points, count);
+      const psr::Oriented_points out = psr::upsample(method, in.points, count);
       if(interrupted.load())
       {
         std::cerr << "super_resolve: interrupted, no output written\n";

@@ -11,6 +11,7 @@
 #include <CGAL/property_map.h>
 
 #include <cmath>
+#include <stdexcept>
 
 namespace psr {
 
@@ -239,6 +240,19 @@ Oriented_points edge_aware_upsample(const Oriented_points& input, std::size_t co
 std::vector<std::string> method_names()
 {
   return {"qsr", "apss", "rimls", "ear", "local-fit"};
+}
+
+Oriented_points upsample(const std::string& method, const Oriented_points& input, std::size_t count)
+{
+  if(method == "apss")
+    return apss_project(input, near_surface_candidates(input, count));
+  if(method == "rimls")
+    return rimls_project(input, near_surface_candidates(input, count));
+  if(method == "ear")
+    return edge_aware_upsample(input, count);
+  if(method == "local-fit")
+    return local_fit_upsample(input, count);
+  throw std::invalid_argument("unknown baseline '" + method + "'");
 }
 
 } // namespace psr

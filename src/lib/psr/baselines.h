@@ -45,6 +45,10 @@ Oriented_points edge_aware_upsample(const Oriented_points& input, std::size_t co
 /// Every upsampling method by name: "qsr", "apss", "rimls", "ear", "local-fit".
 std::vector<std::string> method_names();
 
+/// A baseline by name ("apss", "rimls", "ear" or "local-fit") to `count` points; throws
+/// std::invalid_argument for another name.
+Oriented_points upsample(const std::string& method, const Oriented_points& input, std::size_t count);
+
 } // namespace psr
 
 #endif

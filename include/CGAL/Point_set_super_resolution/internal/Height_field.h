@@ -29,6 +29,35 @@ struct Weighted_sample
   float u, v, h, weight;
 };
 
+/// Bilinear interpolation at (u, v) of the heights `h` of `grid`, over its corners that are valid in
+/// `valid`, renormalised; false if (u, v) is outside the grid or the valid corners weigh less than
+/// `min_weight`.
+inline bool bilinear_height(const Grid_geometry& grid, const float* h, const std::uint8_t* valid, double u, double v,
+                            double min_weight, double& out)
+{
+  const int m = grid.side;
+  const double fi = grid.index(u), fj = grid.index(v);
+  if(!(fi >= 0 && fj >= 0 && fi <= m - 1 && fj <= m - 1) || m < 2)
+    return false;
+  const int i0 = std::min(static_cast<int>(fi), m - 2), j0 = std::min(static_cast<int>(fj), m - 2);
+  const double a = fi - i0, b = fj - j0;
+  double sw = 0, sh = 0;
+  for(int di = 0; di < 2; ++di)
+    for(int dj = 0; dj < 2; ++dj)
+    {
+      const int bin = (i0 + di) * m + (j0 + dj);
+      if(!valid[bin])
+        continue;
+      const double w = (di ? a : 1. - a) * (dj ? b : 1. - b);
+      sw += w;
+      sh += w * h[bin];
+    }
+  if(sw < min_weight || !(sw > 0))
+    return false;
+  out = sh / sw;
+  return true;
+}
+
 /// Heights on a grid; a bin with `valid[b] == 0` had no support and must not be used.
 struct Height_field
 {
@@ -44,33 +73,10 @@ struct Height_field
     return c;
   }
 
-  /// Bilinear interpolation at (u, v) over the valid corners; false if none is valid or (u, v) is
-  /// outside the grid.
+  /// Bilinear interpolation at (u, v) over the valid corners (bilinear_height()).
   bool interpolate(double u, double v, double& h) const
   {
-    const double fi = grid.index(u), fj = grid.index(v);
-    const int m = grid.side;
-    if(!(fi >= 0 && fj >= 0 && fi <= m - 1 && fj <= m - 1))
-      return false;
-    const int i0 = std::min(static_cast<int>(fi), m - 2 < 0 ? 0 : m - 2);
-    const int j0 = std::min(static_cast<int>(fj), m - 2 < 0 ? 0 : m - 2);
-    const double a = fi - i0, b = fj - j0;
-    double sw = 0, sh = 0;
-    for(int di = 0; di < 2; ++di)
-      for(int dj = 0; dj < 2; ++dj)
-      {
-        const int i = std::min(i0 + di, m - 1), j = std::min(j0 + dj, m - 1);
-        const int bin = i * m + j;
-        if(!valid[bin])
-          continue;
-        const double w = (di ? a : 1. - a) * (dj ? b : 1. - b);
-        sw += w;
-        sh += w * height[bin];
-      }
-    if(sw < 1e-3)
-      return false;
-    h = sh / sw;
-    return true;
+    return bilinear_height(grid, height.data(), valid.data(), u, v, 1e-3, h);
   }
 };
 

@@ -64,31 +64,10 @@ struct Super_resolved_surface
     return p.allFinite();
   }
 
+  /// the fine height of patch i at (u, v), where its valid bins weigh at least a quarter
   bool interpolate(std::size_t i, double u, double v, double& H) const
   {
-    const int m = grid.side;
-    const double fi = grid.index(u), fj = grid.index(v);
-    if(!(fi >= 0 && fj >= 0 && fi <= m - 1 && fj <= m - 1))
-      return false;
-    const int i0 = std::min(static_cast<int>(fi), m - 2), j0 = std::min(static_cast<int>(fj), m - 2);
-    const double a = fi - i0, b = fj - j0;
-    const float* hh = heights.data() + i * grid.size();
-    const std::uint8_t* vv = bin_valid.data() + i * grid.size();
-    double sw = 0, sh = 0;
-    for(int di = 0; di < 2; ++di)
-      for(int dj = 0; dj < 2; ++dj)
-      {
-        const int bin = (i0 + di) * m + (j0 + dj);
-        if(!vv[bin])
-          continue;
-        const double w = (di ? a : 1. - a) * (dj ? b : 1. - b);
-        sw += w;
-        sh += w * hh[bin];
-      }
-    if(sw < 0.25)
-      return false;
-    H = sh / sw;
-    return true;
+    return bilinear_height(grid, heights.data() + i * grid.size(), bin_valid.data() + i * grid.size(), u, v, 0.25, H);
   }
 
   struct Workspace
