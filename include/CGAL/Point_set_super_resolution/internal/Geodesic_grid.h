@@ -116,8 +116,6 @@ struct Grid_geometry
   double centre(int i) const { return (i - 0.5 * (side - 1)) * bin_width; }
   /// continuous bin index of a coordinate
   double index(double u) const { return u / bin_width + 0.5 * (side - 1); }
-  /// index of the bin (i, j) once the frame is turned half a turn, (t1, t2) -> (-t1, -t2)
-  int flipped(int b) const { return size() - 1 - b; }
 };
 
 } // namespace internal
