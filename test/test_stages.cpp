@@ -633,6 +633,33 @@ TEST(PoissonResampling, ExactCountAndMinimumDistance)
       ASSERT_GE((pts[disk[a]] - pts[disk[b]]).norm(), r);
   // and it is dense: elimination leaves about 0.5 / r^2 (maximal dart throwing gives about 0.7 / r^2)
   EXPECT_GT(disk.size(), 0.45 / (r * r));
-  // deterministic
+  // deterministic, whatever the number of threads
   EXPECT_EQ(disk, eliminate_samples(pts, 0, 1., r));
+  EXPECT_EQ(disk, eliminate_samples(pts, 0, 1., r, 2));
+  EXPECT_EQ(kept, eliminate_samples(pts, 5000, 1., 0., 2));
+}
+
+TEST(PoissonResampling, CancellationStopsBothPhases)
+{
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> U(0, 1);
+  std::vector<Vec3> pts;
+  for(int i = 0; i < 100000; ++i)
+    pts.emplace_back(U(rng), U(rng), 0);
+  for(double stop_at : {0.1, 0.7}) // in the neighbour lists, then in the elimination
+  {
+    std::vector<double> seen;
+    Progress progress([&](double f) {
+      seen.push_back(f);
+      return f < stop_at;
+    });
+    progress.begin_stage(0., 1.);
+    EXPECT_TRUE(eliminate_samples(pts, 10000, 1., 0., 2, &progress).empty());
+    EXPECT_TRUE(progress.cancelled());
+    ASSERT_FALSE(seen.empty());
+    EXPECT_GE(seen.back(), stop_at);
+    EXPECT_LT(seen.back(), stop_at + 0.1) << "stopped long after the cancellation";
+    for(std::size_t i = 1; i < seen.size(); ++i)
+      EXPECT_GE(seen[i], seen[i - 1]);
+  }
 }

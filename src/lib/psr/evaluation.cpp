@@ -215,7 +215,7 @@ Oriented_points local_fit_upsample(const Oriented_points& input, std::size_t cou
         cand_n.push_back((N - k1 * x * D1 - k2 * y * D2).normalized());
       }
   }
-  const std::vector<std::uint32_t> kept = PSRI::eliminate_samples(cand, count, area, 0.);
+  const std::vector<std::uint32_t> kept = PSRI::eliminate_samples(cand, count, area, 0., PSRI::available_threads());
   Oriented_points out;
   for(std::uint32_t i : kept)
     out.push_back(Oriented_point{cand[i], cand_n[i]});

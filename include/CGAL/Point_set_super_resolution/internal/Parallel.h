@@ -47,6 +47,8 @@ public:
       if(!m_callback(m_start + m_width * fraction))
         m_cancelled.store(true);
   }
+  double stage_start() const { return m_start; }
+  double stage_width() const { return m_width; }
   bool cancelled() const { return m_cancelled.load(std::memory_order_relaxed); }
   void cancel() { m_cancelled.store(true); }
 

@@ -11,6 +11,7 @@
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
 
+#include <CGAL/Point_set_super_resolution/internal/Parallel.h>
 #include <CGAL/Point_set_super_resolution/internal/Point_index.h>
 
 #include <cmath>
@@ -32,9 +33,11 @@ inline double poisson_radius_for_count(double area, std::size_t count)
 /// Returns the indices (increasing) of the samples of `points` that are kept.
 /// If `target_count` > 0, exactly min(target_count, points.size()) samples are kept, with Yuksel's
 /// r_max computed from `area`; otherwise samples are eliminated until no two kept samples are closer
-/// than `min_distance`.
+/// than `min_distance`. The neighbour lists are built on `threads` threads (the result does not depend
+/// on it). When `progress` is given and cancelled, returns an empty vector within a few milliseconds.
 inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& points, std::size_t target_count,
-                                                    double area, double min_distance)
+                                                    double area, double min_distance, int threads = 1,
+                                                    Progress* progress = nullptr)
 {
   const std::size_t n = points.size();
   std::vector<std::uint32_t> kept;
@@ -58,25 +61,62 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     r_min = r_max * (1. - std::pow(double(target_count) / double(n), gamma)) * beta;
   }
   Point_index index(points);
-  // neighbour lists (CSR) with precomputed pair weights
+  // neighbour lists (CSR) with precomputed pair weights, built by blocks of points in parallel
+  Progress no_progress(nullptr);
+  Progress& prog = progress ? *progress : no_progress;
+  // the first half of the caller's stage for the neighbour lists, the second for the elimination
+  const double stage_start = prog.stage_start(), half = 0.5 * prog.stage_width();
+  prog.begin_stage(stage_start, half);
+  const std::size_t block = 2048, blocks = (n + block - 1) / block;
+  std::vector<std::vector<std::uint32_t>> block_nbr(blocks);
+  std::vector<std::vector<float>> block_wgt(blocks);
+  std::vector<std::vector<std::uint32_t>> block_count(blocks);
+  std::vector<std::vector<std::uint32_t>> tmp(static_cast<std::size_t>(std::max(threads, 1)));
+  parallel_for(blocks, std::max(threads, 1), prog, [&](std::size_t b, int t) {
+    const std::size_t end = std::min(n, (b + 1) * block);
+    for(std::size_t i = b * block; i < end; ++i)
+    {
+      index.radius_query(points[i], d_max, tmp[t]);
+      std::uint32_t count = 0;
+      for(std::uint32_t j : tmp[t])
+      {
+        if(j == i)
+          continue;
+        const double d = std::max((points[j] - points[i]).norm(), r_min);
+        if(d >= d_max)
+          continue;
+        block_nbr[b].push_back(j);
+        block_wgt[b].push_back(static_cast<float>(std::pow(1. - d / d_max, alpha)));
+        ++count;
+      }
+      block_count[b].push_back(count);
+    }
+  });
+  if(prog.cancelled())
+    return kept;
+  prog.begin_stage(stage_start + half, half);
   std::vector<std::size_t> offset(n + 1, 0);
   std::vector<std::uint32_t> nbr;
   std::vector<float> wgt;
-  std::vector<std::uint32_t> tmp;
-  for(std::size_t i = 0; i < n; ++i)
   {
-    index.radius_query(points[i], d_max, tmp);
-    for(std::uint32_t j : tmp)
+    std::size_t total = 0;
+    for(const auto& v : block_nbr)
+      total += v.size();
+    nbr.reserve(total);
+    wgt.reserve(total);
+    std::size_t i = 0;
+    for(std::size_t b = 0; b < blocks; ++b)
     {
-      if(j == i)
-        continue;
-      const double d = std::max((points[j] - points[i]).norm(), r_min);
-      if(d >= d_max)
-        continue;
-      nbr.push_back(j);
-      wgt.push_back(static_cast<float>(std::pow(1. - d / d_max, alpha)));
+      nbr.insert(nbr.end(), block_nbr[b].begin(), block_nbr[b].end());
+      wgt.insert(wgt.end(), block_wgt[b].begin(), block_wgt[b].end());
+      for(std::uint32_t c : block_count[b])
+      {
+        offset[i + 1] = offset[i] + c;
+        ++i;
+      }
+      std::vector<std::uint32_t>().swap(block_nbr[b]);
+      std::vector<float>().swap(block_wgt[b]);
     }
-    offset[i + 1] = nbr.size();
   }
   std::vector<std::uint8_t> alive(n, 1);
   auto weight = [&](std::size_t i) {
@@ -98,10 +138,16 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     heap.push(Item(current[i], static_cast<std::uint32_t>(i)));
   }
   std::size_t remaining = n;
-  while(!heap.empty())
+  for(std::size_t iteration = 1; !heap.empty(); ++iteration)
   {
     if(by_count && remaining <= target_count)
       break;
+    if(progress && iteration % 8192 == 0)
+    {
+      progress->report(std::min(1., double(n - remaining) / double(n - (by_count ? target_count : 0) + 1)));
+      if(progress->cancelled())
+        return kept;
+    }
     const Item top = heap.top();
     heap.pop();
     const std::uint32_t i = top.second;
