@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -184,6 +185,27 @@ int main(int argc, char** argv)
       if(!quiet)
         std::cout << "estimated normals by jet fitting (18 neighbours) and oriented them by MST"
                   << (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string())
+                  << "\n";
+    }
+    else if(psr::orientation_conflict_fraction(in.points) >
+            CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction)
+    {
+      // the file's normals have random signs (a scanner's or PCA's): keep their directions, orient them
+      const double before = psr::orientation_conflict_fraction(in.points);
+      const std::size_t before_count = in.points.size();
+      in.points.erase(std::remove_if(in.points.begin(), in.points.end(),
+                                     [](const psr::Oriented_point& q) {
+                                       return !q.p.allFinite() || !q.n.allFinite() || !(q.n.norm() > 0);
+                                     }),
+                      in.points.end());
+      const std::size_t unoriented = psr::orient_normals_mst(in.points, 18);
+      if(!quiet)
+        std::cout << "warning: the normals are not consistently oriented (" << std::lround(100 * before)
+                  << "% of neighbouring normals point to opposite sides); oriented them by MST (18 neighbours)"
+                  << (unoriented ? ", " + std::to_string(unoriented) + " could not be oriented" : std::string())
+                  << (before_count > in.points.size()
+                          ? ", " + std::to_string(before_count - in.points.size()) + " non-finite points dropped"
+                          : std::string())
                   << "\n";
     }
     if(outliers)

@@ -150,6 +150,54 @@ TEST(Interface, CancellationWritesNothing)
   EXPECT_GT(calls, 0);
 }
 
+TEST(Interface, CancellationDuringResamplingStopsAtOnce)
+{
+  const auto in = bumpy_sphere(3000, 6);
+  PSR::Super_resolution_report report;
+  int calls_after_cancel = 0;
+  bool cancelled = false;
+  const auto out = run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(
+                               std::function<bool(double)>([&](double f) {
+                                 if(cancelled)
+                                   ++calls_after_cancel;
+                                 cancelled = cancelled || f > 0.96; // within the resampling stage
+                                 return !cancelled;
+                               })));
+  EXPECT_TRUE(cancelled);
+  EXPECT_TRUE(out.empty());
+  EXPECT_TRUE(report.cancelled);
+  EXPECT_EQ(calls_after_cancel, 0);
+}
+
+TEST(Interface, UnorientedNormalsAreRefused)
+{
+  std::vector<PN> in = bumpy_sphere(3000, 11);
+  PSR::Super_resolution_report report;
+  run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(3000));
+  EXPECT_LT(report.orientation_conflict_fraction, 0.001);
+  // a few flipped normals are tolerated
+  std::mt19937 rng(12);
+  std::vector<PN> few = in;
+  for(std::size_t i = 0; i < few.size(); i += 50)
+    few[i].second = -few[i].second;
+  run(few, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(3000));
+  EXPECT_GT(report.orientation_conflict_fraction, 0.01);
+  EXPECT_LT(report.orientation_conflict_fraction, PSR::maximum_orientation_conflict_fraction);
+  // random signs are not
+  for(PN& p : in)
+    if(rng() % 2)
+      p.second = -p.second;
+  try
+  {
+    run(in, PSR::parameters::default_values().point_map(pm).normal_map(nm));
+    ADD_FAILURE() << "unoriented normals accepted";
+  }
+  catch(const PSR::Invalid_input& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("not consistently oriented"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Interface, ProgressIsMonotoneAndReachesOne)
 {
   const auto in = bumpy_sphere(2000, 7);

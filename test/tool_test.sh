@@ -28,6 +28,13 @@ cut -d' ' -f1-3 "$dir/in.xyz" > "$dir/nonormals.xyz"
 out=$("$tool" "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
 check "estimates normals when the file has none, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'estimated normals'"
 
+# normals with random signs (as a scanner or PCA gives them): oriented by MST, with a warning
+awk 'BEGIN { srand(3) } { if (rand() < 0.5) { $4 = -$4; $5 = -$5; $6 = -$6 } print }' "$dir/in.xyz" > "$dir/unoriented.xyz"
+out=$("$tool" "$dir/unoriented.xyz" -o "$dir/uo.xyz" 2>&1); rc=$?
+check "orients normals with random signs, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'not consistently oriented' && [ -s '$dir/uo.xyz' ]"
+out=$("$tool" "$dir/in.xyz" -o "$dir/o2.xyz" 2>&1)
+check "no orientation warning on oriented normals" "! echo \"\$out\" | grep -q 'not consistently oriented'"
+
 { echo "garbage line"; head -n 1500 "$dir/in.xyz"; echo "1 2"; echo "nan nan nan 0 0 1"; tail -n +1501 "$dir/in.xyz"; } > "$dir/garbage.xyz"
 out=$("$tool" "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
 check "skips garbage lines with a warning and drops non-finite points" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'skipped 2 unreadable lines' && echo \"\$out\" | grep -q 'ignored 1 points'"

@@ -123,6 +123,33 @@ inline void check_spread(const std::vector<Vec3>& points)
     throw Invalid_input("all points are collinear: there is no surface to fit");
 }
 
+/// The fraction of pairs (a point, one of its 6 nearest neighbours lying near its tangent plane) whose
+/// normals point to opposite sides: n_i . n_j < -0.5. Oriented normals give 0 away from sheets closer
+/// than the spacing; normals with random signs give about 0.5.
+inline double orientation_conflict_fraction(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                            const Point_index& index)
+{
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  std::size_t pairs = 0, conflicts = 0;
+  for(std::size_t i = 0; i < points.size(); ++i)
+  {
+    index.knn_query(points[i], 7, nn);
+    for(const auto& d : nn)
+    {
+      const std::uint32_t j = d.first;
+      if(j == i)
+        continue;
+      const Vec3 e = points[j] - points[i];
+      if(std::abs(normals[i].dot(e)) > 0.5 * e.norm())
+        continue; // across the surface rather than along it
+      ++pairs;
+      if(normals[i].dot(normals[j]) < -0.5)
+        ++conflicts;
+    }
+  }
+  return pairs ? double(conflicts) / double(pairs) : 0.;
+}
+
 /// The pipeline on one scan of clean points (finite, unit normals), in internal types.
 /// Returns false when cancelled.
 inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
@@ -145,6 +172,12 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   if(!(spacing > 0) || !std::isfinite(spacing))
     throw Invalid_input("the average spacing of the points is zero");
   report.average_spacing = spacing;
+  report.orientation_conflict_fraction = orientation_conflict_fraction(points, normals, index);
+  if(report.orientation_conflict_fraction > maximum_orientation_conflict_fraction)
+    throw Invalid_input("the normals are not consistently oriented: " +
+                        std::to_string(static_cast<int>(std::lround(100 * report.orientation_conflict_fraction))) +
+                        "% of neighbouring normals point to opposite sides of the surface; orient them first, "
+                        "e.g. with CGAL::mst_orient_normals()");
   if(s.patch_radius == 0)
     s.patch_radius = 3. * spacing;
   if(s.lr_side == 0)
@@ -182,6 +215,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
                                     : 1.3 * double(n) * double(sr_bound * sr_bound) / double(s.lr_side * s.lr_side);
     const double need = estimated_peak_bytes(n, gathered / cnt, s.lr_side, sr_bound, s.max_similar,
                                              static_cast<std::size_t>(output_bound));
+    report.estimated_memory_bytes = need;
     const double have = available_bytes();
     if(need > have)
       throw Insufficient_memory("this run needs about " + gibibytes(need) + " and " + gibibytes(have) +
@@ -391,8 +425,9 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
 
   // stage 6: resampling
   progress.begin_stage(0.95, 0.05);
-  const std::vector<std::uint32_t> kept =
-      s.output_count > 0 ? eliminate_samples(cp, target, area, 0.) : eliminate_samples(cp, 0, area, d_sr);
+  const std::vector<std::uint32_t> kept = s.output_count > 0
+                                              ? eliminate_samples(cp, target, area, 0., threads, &progress)
+                                              : eliminate_samples(cp, 0, area, d_sr, threads, &progress);
   if(progress.cancelled())
     return false;
   out_points.clear();
@@ -500,6 +535,10 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
 
    The input is not modified; the output points are new points on the super-resolved surface.
    Normals of the input must be oriented (consistently over the surface); they orient the output.
+   Normals whose signs disagree between neighbours on more than
+   `Point_set_super_resolution::maximum_orientation_conflict_fraction` of the nearest-neighbour pairs
+   are refused (orient them first, e.g. with `CGAL::mst_orient_normals()`); the fraction measured is in
+   the `report`.
    Points or normals with non-finite coordinates, and zero normals, are ignored (their count is in the
    `report`).
 
@@ -613,7 +652,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
    \throws CGAL::Point_set_super_resolution::Invalid_parameter if a parameter is out of range (the
    message names it).
    \throws CGAL::Point_set_super_resolution::Invalid_input if the points hold no surface to fit: fewer
-   than 10 valid points, all identical or collinear, or no patch radius holding enough points.
+   than 10 valid points, all identical or collinear, normals not consistently oriented, or no patch
+   radius holding enough points.
    \throws CGAL::Point_set_super_resolution::Insufficient_memory if the run's estimated memory exceeds
    what is available (the machine's available memory, or the process's address-space limit).
 */

@@ -61,6 +61,11 @@ public:
 /// \ingroup PkgPointSetSuperResolutionRef
 /// What a call of `CGAL::super_resolve_point_set()` did: the parameters it used (defaults resolved),
 /// the counts and the wall time of each stage. Pass a pointer to one with the named parameter `report`.
+/// Inputs whose normals conflict (point to opposite sides of the surface) on more than this fraction of
+/// nearest-neighbour pairs are refused as not consistently oriented: about 0.5 for unoriented normals
+/// (signs at random), 0 for oriented ones.
+constexpr double maximum_orientation_conflict_fraction = 0.2;
+
 struct Super_resolution_report
 {
   // parameters as used
@@ -77,9 +82,13 @@ struct Super_resolution_report
   std::size_t number_of_input_points = 0;
   std::size_t number_of_dropped_points = 0;   ///< non-finite input points or normals, ignored
   std::size_t number_of_duplicate_points = 0; ///< exact duplicates of an earlier point, ignored
-  std::size_t number_of_patches = 0;          ///< input points whose local fit succeeded
-  double mean_number_of_similar_patches = 0;  ///< mean count, self excluded
-  double mean_similarity_weight_sum = 0;      ///< the paper's K (self included)
+  /// fraction of nearest-neighbour pairs whose normals point to opposite sides (0 for consistently
+  /// oriented normals; inputs above `maximum_orientation_conflict_fraction` are refused)
+  double orientation_conflict_fraction = 0;
+  double estimated_memory_bytes = 0;         ///< what the memory guard expected the run to need at its peak
+  std::size_t number_of_patches = 0;         ///< input points whose local fit succeeded
+  double mean_number_of_similar_patches = 0; ///< mean count, self excluded
+  double mean_similarity_weight_sum = 0;     ///< the paper's K (self included)
   std::size_t number_of_candidates = 0;
   std::size_t number_of_output_points = 0;
   bool cancelled = false;

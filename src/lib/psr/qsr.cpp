@@ -7,6 +7,22 @@
 
 namespace psr {
 
+double orientation_conflict_fraction(const Oriented_points& points)
+{
+  namespace PSRI = CGAL::Point_set_super_resolution::internal;
+  std::vector<PSRI::Vec3> p, n;
+  for(const Oriented_point& q : points)
+    if(q.p.allFinite() && q.n.allFinite() && q.n.norm() > 0)
+    {
+      p.push_back(q.p);
+      n.push_back(q.n.normalized());
+    }
+  if(p.size() < 8)
+    return 0.;
+  const PSRI::Point_index index(p);
+  return PSRI::orientation_conflict_fraction(p, n, index);
+}
+
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o, Report* report)
 {
   namespace PSRI = CGAL::Point_set_super_resolution::internal;

@@ -30,6 +30,11 @@ struct Qsr_options
 
 typedef CGAL::Point_set_super_resolution::Super_resolution_report Report;
 
+/// The library's measure of inconsistent orientation (see
+/// CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction), over the points with finite
+/// coordinates and non-zero normals.
+double orientation_conflict_fraction(const Oriented_points& points);
+
 /// Runs QSR on `input`; throws CGAL::Point_set_super_resolution::Super_resolution_error on bad input.
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& options, Report* report = nullptr);
 
