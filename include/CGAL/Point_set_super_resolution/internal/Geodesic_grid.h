@@ -58,26 +58,58 @@ struct Patch_point
   float u, v, h;
 };
 
-/// Foot point of the local point `l` on the quadric of `frame`, by the fixed point of the normal equations
-/// `x' (1 + (Q - z) k1) = x` and `y' (1 + (Q - z) k2) = y`; returns false where it does not converge.
+/// Foot point (x, y, Q(x, y)) of the local point `l` on the quadric of `frame`: the root of the normal
+/// equations `x (1 + (Q - z) k1) = l_x`, `y (1 + (Q - z) k2) = l_y`, by damped Newton from (l_x, l_y).
+/// Returns false where it does not converge, and for points at or beyond the quadric's focal surface
+/// (1 + (Q - z) k <= 0.2), whose normal projection is not the nearest point: on a strongly curved
+/// patch these are points of the surface's far side.
 inline bool quadric_foot_point(const Local_frame& f, const Vec3& l, double& x, double& y)
 {
+  const double k1 = f.k1, k2 = f.k2;
+  auto residual = [&](double a, double b, double& r1, double& r2) {
+    const double q = f.quadric(a, b) - l.z();
+    r1 = a * (1. + q * k1) - l.x();
+    r2 = b * (1. + q * k2) - l.y();
+    return r1 * r1 + r2 * r2;
+  };
   x = l.x();
   y = l.y();
-  for(int it = 0; it < 20; ++it)
+  const double scale = std::abs(l.x()) + std::abs(l.y()) + std::abs(l.z()) + 1e-300;
+  const double tolerance = 1e-24 * scale * scale;
+  double r1, r2;
+  double e = residual(x, y, r1, r2);
+  for(int it = 0; it < 40 && e > tolerance; ++it)
   {
     const double q = f.quadric(x, y) - l.z();
-    const double dx = 1. + q * f.k1, dy = 1. + q * f.k2;
-    if(std::abs(dx) < 0.2 || std::abs(dy) < 0.2)
-      return false; // near a focal point of the quadric: the point is not over this patch
-    const double nx = l.x() / dx, ny = l.y() / dy;
-    const double change = std::abs(nx - x) + std::abs(ny - y);
-    x = nx;
-    y = ny;
-    if(change <= 1e-13 * (std::abs(x) + std::abs(y)))
+    const double a11 = 1. + q * k1 + k1 * k1 * x * x, a22 = 1. + q * k2 + k2 * k2 * y * y, a12 = k1 * k2 * x * y;
+    const double det = a11 * a22 - a12 * a12;
+    if(!(std::abs(det) > 1e-300))
+      return false;
+    const double sx = (a22 * r1 - a12 * r2) / det, sy = (a11 * r2 - a12 * r1) / det;
+    double lambda = 1.;
+    bool improved = false;
+    for(int b = 0; b < 30; ++b, lambda *= 0.5)
+    {
+      double n1, n2;
+      const double ne = residual(x - lambda * sx, y - lambda * sy, n1, n2);
+      if(ne < e)
+      {
+        x -= lambda * sx;
+        y -= lambda * sy;
+        e = ne;
+        r1 = n1;
+        r2 = n2;
+        improved = true;
+        break;
+      }
+    }
+    if(!improved)
       break;
   }
-  return std::isfinite(x) && std::isfinite(y);
+  if(!(e <= 1e-16 * scale * scale) || !std::isfinite(x) || !std::isfinite(y))
+    return false;
+  const double q = f.quadric(x, y) - l.z();
+  return 1. + q * k1 > 0.2 && 1. + q * k2 > 0.2;
 }
 
 /// The patch coordinates of the world point `p`; false when it has no foot point on the quadric.
