@@ -13,6 +13,7 @@
 
 #include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -101,10 +102,15 @@ struct Super_resolved_surface
         const Vec3 c = patches->frames[nd.first].origin;
         ws.proj.push_back(p);
         ws.nrm.push_back(n);
-        ws.w0.push_back(std::exp(-(c - q).squaredNorm() * inv2s2) + 1e-300);
+        ws.w0.push_back((c - q).squaredNorm());
       }
       if(ws.proj.empty())
         return ok;
+      // Gaussian proximity weights relative to the nearest patch (weight 1), so that none underflows
+      // far from every patch
+      const double d2min = *std::min_element(ws.w0.begin(), ws.w0.end());
+      for(double& w : ws.w0)
+        w = std::exp(-(w - d2min) * inv2s2) + 1e-12;
       // IRLS for the robust combination: Huber weights, L1 beyond `huber`, so that a patch that
       // disagrees is rejected and agreeing patches average
       ws.w = ws.w0;
@@ -129,7 +135,10 @@ struct Super_resolved_surface
         Vec3 n = Vec3::Zero();
         for(std::size_t t = 0; t < ws.proj.size(); ++t)
           n += ws.w[t] * ws.nrm[t];
-        if(!(n.squaredNorm() > 0))
+        double sw = 0;
+        for(double w : ws.w)
+          sw += w;
+        if(!(n.norm() > 1e-6 * sw))
           n = patches->frames[ws.near.front().first].n;
         normal = n.normalized();
       }
