@@ -10,6 +10,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 option(PSR_BUILD_TESTS "Build the test suite" ON)
 option(PSR_BUILD_BENCHMARK "Build the benchmark" ON)
 option(PSR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PSR_BUILD_FUZZERS "Build the libFuzzer targets of test/fuzz (needs clang)" OFF)
 
 find_package(CGAL 5.5 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -33,6 +34,7 @@ target_link_libraries(Point_set_super_resolution INTERFACE CGAL::CGAL CGAL::Eige
 add_library(psr_support STATIC
   src/lib/psr/qsr.cpp
   src/lib/psr/io.cpp
+  src/lib/psr/cli.cpp
   src/lib/psr/shapes.cpp
   src/lib/psr/evaluation.cpp
   src/lib/psr/baselines.cpp)
@@ -52,6 +54,10 @@ target_link_libraries(generate_shape PRIVATE psr_support)
 if(PSR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
+endif()
+
+if(PSR_BUILD_FUZZERS)
+  add_subdirectory(test/fuzz)
 endif()
 
 if(PSR_BUILD_BENCHMARK)

@@ -4,11 +4,11 @@
 // super_resolve: the command-line tool.
 
 #include "psr/baselines.h"
+#include "psr/cli.h"
 #include "psr/evaluation.h"
 #include "psr/io.h"
 #include "psr/qsr.h"
 
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,140 +24,34 @@
 
 namespace {
 
-const char* usage =
-    "usage: super_resolve INPUT -o OUTPUT [options]\n"
-    "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing\n"
-    "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
-    "options:\n"
-    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
-    "  --similarity-radius S  similarity radius (default: from the data)\n"
-    "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
-    "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
-    "  --max-similar K        similar patches per patch (default 16; 0: local fit only)\n"
-    "  --method M             qsr (default), or a baseline to compare with: apss, rimls, ear, local-fit\n"
-    "                         (baselines make --output-size points, default 4 times the input)\n"
-    "  --output-size N        exact number of output points (default: natural density)\n"
-    "  --threads T            threads (default: all cores)\n"
-    "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
-    "  --no-robust            least squares instead of L1 fits\n"
-    "  --no-registration      lift similar patches without registering them\n"
-    "  --quiet                print nothing but errors\n"
-    "  -h, --help             this help\n";
-
 std::atomic<bool> interrupted{false};
 extern "C" void on_signal(int)
 {
   interrupted.store(true);
 }
 
-struct Usage_error : std::runtime_error
-{
-  using std::runtime_error::runtime_error;
-};
-
-double parse_double(const std::string& opt, const std::string& v)
-{
-  std::istringstream s(v);
-  double x;
-  if(!(s >> x) || !s.eof())
-    throw Usage_error("option " + opt + " expects a number, got '" + v + "'");
-  return x;
-}
-
-long long parse_int(const std::string& opt, const std::string& v, long long lo, long long hi)
-{
-  std::istringstream s(v);
-  long long x;
-  if(!(s >> x) || !s.eof() || x < lo || x > hi)
-    throw Usage_error("option " + opt + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                      "], got '" + v + "'");
-  return x;
-}
-
 } // namespace
 
 int main(int argc, char** argv)
 {
-  std::string input, output;
-  psr::Qsr_options o;
-  bool quiet = false;
-  std::string method = "qsr";
-  bool outliers = false;
+  psr::Tool_options t;
   try
   {
-    for(int i = 1; i < argc; ++i)
-    {
-      const std::string a = argv[i];
-      auto value = [&]() -> std::string {
-        if(i + 1 >= argc)
-          throw Usage_error("option " + a + " expects a value");
-        return argv[++i];
-      };
-      if(a == "-h" || a == "--help")
-      {
-        std::cout << usage;
-        return 0;
-      }
-      else if(a == "-o" || a == "--output")
-        output = value();
-      else if(a == "--patch-radius")
-        o.patch_radius = parse_double(a, value());
-      else if(a == "--similarity-radius")
-        o.similarity_radius = parse_double(a, value());
-      else if(a == "--lr-bins")
-        o.lr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
-      else if(a == "--sr-bins")
-        o.sr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 256));
-      else if(a == "--max-similar")
-        o.max_similar = static_cast<unsigned int>(parse_int(a, value(), 0, 4096));
-      else if(a == "--output-size")
-        o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
-      else if(a == "--threads")
-        o.threads = static_cast<int>(parse_int(a, value(), 1, 1024));
-      else if(a == "--method")
-      {
-        method = value();
-        const auto names = psr::method_names();
-        if(std::find(names.begin(), names.end(), method) == names.end())
-          throw Usage_error("unknown method '" + method + "' (qsr, apss, rimls, ear or local-fit)");
-      }
-      else if(a == "--remove-outliers")
-        outliers = true;
-      else if(a == "--no-robust")
-        o.robust = false;
-      else if(a == "--no-registration")
-        o.registration = false;
-      else if(a == "--quiet")
-        quiet = true;
-      else if(!a.empty() && a[0] == '-')
-        throw Usage_error("unknown option '" + a + "'");
-      else if(input.empty())
-        input = a;
-      else
-        throw Usage_error("unexpected argument '" + a + "'");
-    }
-    if(input.empty())
-      throw Usage_error("no input file");
-    if(output.empty())
-      throw Usage_error("no output file (-o OUTPUT)");
-    if(o.patch_radius < 0 || o.similarity_radius < 0)
-      throw Usage_error("radii must be positive");
-    {
-      // refuse to overwrite the input: the same path, or another name of the same file
-      struct stat a, b;
-      if(input == output || (::stat(input.c_str(), &a) == 0 && ::stat(output.c_str(), &b) == 0 &&
-                             a.st_dev == b.st_dev && a.st_ino == b.st_ino))
-        throw Usage_error("the output '" + output + "' is the input file");
-    }
-    const std::string ext = psr::extension(output);
-    if(ext != ".xyz" && ext != ".ply")
-      throw Usage_error("output '" + output + "' must end in .xyz or .ply");
+    t = psr::parse_arguments(std::vector<std::string>(argv + 1, argv + argc));
   }
-  catch(const Usage_error& e)
+  catch(const psr::Usage_error& e)
   {
     std::cerr << "super_resolve: " << e.what() << " (see --help)\n";
     return 2;
   }
+  if(t.help)
+  {
+    std::cout << psr::tool_usage;
+    return 0;
+  }
+  const std::string &input = t.input, &output = t.output, &method = t.method;
+  const bool quiet = t.quiet;
+  psr::Qsr_options& o = t.qsr;
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -169,51 +63,11 @@ int main(int argc, char** argv)
     if(in.points.empty())
       throw psr::File_error("'" + input + "' holds no point");
     if(!quiet)
-    {
       std::cout << "read " << in.points.size() << " points from " << input
                 << (in.has_normals ? " (with normals)" : " (no normals)") << "\n";
-      if(in.skipped_lines)
-        std::cout << "warning: skipped " << in.skipped_lines << " unreadable lines\n";
-    }
-    if(!in.has_normals)
-    {
-      if(in.points.size() < 20)
-        throw psr::File_error("'" + input + "' has too few points (" + std::to_string(in.points.size()) +
-                              ") to estimate normals");
-      psr::estimate_normals(in.points, 18);
-      const std::size_t unoriented = psr::orient_normals_mst(in.points, 18);
+    for(const std::string& message : psr::prepare_points(in, t.remove_outliers, input))
       if(!quiet)
-        std::cout << "estimated normals by jet fitting (18 neighbours) and oriented them by MST"
-                  << (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string())
-                  << "\n";
-    }
-    else if(psr::orientation_conflict_fraction(in.points) >
-            CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction)
-    {
-      // the file's normals have random signs (a scanner's or PCA's): keep their directions, orient them
-      const double before = psr::orientation_conflict_fraction(in.points);
-      const std::size_t before_count = in.points.size();
-      in.points.erase(std::remove_if(in.points.begin(), in.points.end(),
-                                     [](const psr::Oriented_point& q) {
-                                       return !q.p.allFinite() || !q.n.allFinite() || !(q.n.norm() > 0);
-                                     }),
-                      in.points.end());
-      const std::size_t unoriented = psr::orient_normals_mst(in.points, 18);
-      if(!quiet)
-        std::cout << "warning: the normals are not consistently oriented (" << std::lround(100 * before)
-                  << "% of neighbouring normals point to opposite sides); oriented them by MST (18 neighbours)"
-                  << (unoriented ? ", " + std::to_string(unoriented) + " could not be oriented" : std::string())
-                  << (before_count > in.points.size()
-                          ? ", " + std::to_string(before_count - in.points.size()) + " non-finite points dropped"
-                          : std::string())
-                  << "\n";
-    }
-    if(outliers)
-    {
-      const std::size_t removed = psr::remove_outliers(in.points);
-      if(!quiet)
-        std::cout << "removed " << removed << " outliers (CGAL::remove_outliers, 24 neighbours)\n";
-    }
+        std::cout << message << "\n";
     int last_percent = -1;
     o.callback = [&](double f) {
       if(tty)

@@ -8,6 +8,7 @@ gtest_discover_tests(test_stages DISCOVERY_TIMEOUT 60)
 
 add_executable(test_end_to_end test_end_to_end.cpp test_interface.cpp)
 target_link_libraries(test_end_to_end PRIVATE Point_set_super_resolution psr_support GTest::gtest_main)
+target_compile_definitions(test_end_to_end PRIVATE PSR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_end_to_end DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_test(NAME tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool_test.sh $<TARGET_FILE:super_resolve>

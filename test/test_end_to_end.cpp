@@ -1,5 +1,6 @@
 // End to end against ground truth: the protocol of doc/evaluation.md on generated shapes.
 
+#include "psr/cli.h"
 #include "psr/evaluation.h"
 #include "psr/io.h"
 #include "psr/qsr.h"
@@ -10,6 +11,8 @@
 #include <fstream>
 #include <iterator>
 #include <random>
+#include <string>
+#include <vector>
 
 namespace {
 
@@ -169,4 +172,130 @@ TEST(Fuzz, ReadersNeverCrashOnMangledFiles)
   EXPECT_EQ(reads + errors, 300);
   EXPECT_GT(errors, 0);
   EXPECT_GT(reads, 0);
+}
+
+namespace {
+const std::string corpus = PSR_SOURCE_DIR "/test/fuzz/corpus/";
+}
+
+TEST(Fuzz, CorpusFilesAreReadOrRefusedAsDocumented)
+{
+  struct Expected
+  {
+    const char* file;
+    long long points; // -1: refused with File_error
+    bool normals;
+    std::size_t skipped;
+  };
+  const std::vector<Expected> cases{{"xyz/sphere.xyz", 60, true, 0},
+                                    {"xyz/sphere_no_normals.xyz", 60, false, 0},
+                                    {"xyz/empty.xyz", 0, false, 0},
+                                    {"xyz/one_point.xyz", 1, true, 0},
+                                    {"xyz/few_points.xyz", 5, true, 0},
+                                    {"xyz/identical.xyz", 30, true, 0},
+                                    {"xyz/collinear.xyz", 40, true, 0},
+                                    {"xyz/plane.xyz", 64, true, 0},
+                                    {"xyz/duplicates.xyz", 60, true, 0},
+                                    {"xyz/nan_inf.xyz", 50, true, 0},
+                                    {"xyz/zero_normals.xyz", 50, true, 0},
+                                    {"xyz/all_zero_normals.xyz", 40, false, 0},
+                                    {"xyz/unoriented.xyz", 60, true, 0},
+                                    {"xyz/offset_1e7.xyz", 60, true, 0},
+                                    {"xyz/scaled_1e-6.xyz", 60, true, 0},
+                                    {"xyz/scaled_1e6.xyz", 60, true, 0},
+                                    {"xyz/outliers.xyz", 63, true, 0},
+                                    {"xyz/garbage.xyz", 41, true, 5},
+                                    {"ply/ascii.ply", 40, true, 0},
+                                    {"ply/no_normals.ply", 40, false, 0},
+                                    {"ply/extra_properties.ply", 40, true, 0},
+                                    {"ply/binary.ply", 30, true, 0},
+                                    {"ply/truncated.ply", -1, false, 0},
+                                    {"ply/binary_truncated.ply", -1, false, 0},
+                                    {"ply/huge_count.ply", -1, false, 0},
+                                    {"ply/bad_header.ply", -1, false, 0},
+                                    {"off/points.off", 30, false, 0},
+                                    {"off/mesh.off", 4, false, 0},
+                                    {"off/truncated.off", -1, false, 0},
+                                    {"off/huge_count.off", -1, false, 0}};
+  for(const Expected& e : cases)
+  {
+    SCOPED_TRACE(e.file);
+    if(e.points < 0)
+    {
+      EXPECT_THROW(psr::read_point_set(corpus + e.file), psr::File_error);
+      continue;
+    }
+    const psr::Read_result r = psr::read_point_set(corpus + e.file);
+    EXPECT_EQ(static_cast<long long>(r.points.size()), e.points);
+    EXPECT_EQ(r.has_normals, e.normals);
+    EXPECT_EQ(r.skipped_lines, e.skipped);
+  }
+}
+
+// The tool's path on each .xyz of the corpus: refused with a documented error, or points on the unit
+// sphere (scaled and offset as the file is) with unit normals pointing outwards.
+TEST(Fuzz, CorpusPointSetsAreSuperResolvedOrRefused)
+{
+  struct Expected
+  {
+    const char* file;
+    bool refused;
+    double scale, offset;
+  };
+  const std::vector<Expected> cases{{"sphere.xyz", false, 1, 0},
+                                    {"sphere_no_normals.xyz", false, 1, 0},
+                                    {"empty.xyz", true, 1, 0},
+                                    {"one_point.xyz", true, 1, 0},
+                                    {"few_points.xyz", true, 1, 0},
+                                    {"identical.xyz", true, 1, 0},
+                                    {"collinear.xyz", true, 1, 0},
+                                    {"duplicates.xyz", false, 1, 0},
+                                    {"nan_inf.xyz", false, 1, 0},
+                                    {"zero_normals.xyz", false, 1, 0},
+                                    {"all_zero_normals.xyz", false, 1, 0},
+                                    {"unoriented.xyz", false, 1, 0},
+                                    {"offset_1e7.xyz", false, 1, 1e7},
+                                    {"scaled_1e-6.xyz", false, 1e-6, 0},
+                                    {"scaled_1e6.xyz", false, 1e6, 0},
+                                    {"outliers.xyz", false, 1, 0},
+                                    {"garbage.xyz", false, 1, 0}};
+  for(const Expected& e : cases)
+  {
+    SCOPED_TRACE(e.file);
+    bool refused = false;
+    psr::Oriented_points out;
+    try
+    {
+      psr::Read_result r = psr::read_point_set(corpus + "xyz/" + e.file);
+      psr::prepare_points(r, false, e.file);
+      psr::Qsr_options o;
+      o.output_size = 200;
+      out = psr::super_resolve(r.points, o);
+    }
+    catch(const psr::File_error&)
+    {
+      refused = true;
+    }
+    catch(const CGAL::Point_set_super_resolution::Super_resolution_error&)
+    {
+      refused = true;
+    }
+    EXPECT_EQ(refused, e.refused);
+    if(refused)
+      continue;
+    ASSERT_FALSE(out.empty());
+    std::size_t off_sphere = 0, inwards = 0;
+    for(const psr::Oriented_point& p : out)
+    {
+      ASSERT_TRUE(p.p.allFinite());
+      ASSERT_NEAR(p.n.norm(), 1., 1e-9);
+      const psr::Vec3 c = (p.p - psr::Vec3::Constant(e.offset)) / e.scale;
+      off_sphere += std::abs(c.norm() - 1.) > 0.15;
+      inwards += p.n.dot(c) < 0;
+    }
+    // 60 points on a sphere are a coarse scan: most of the output is near it, and oriented outwards
+    // (the few outliers of outliers.xyz may carry some output with them)
+    EXPECT_LT(off_sphere, out.size() / 10) << e.file;
+    EXPECT_LT(inwards, out.size() / 10) << e.file;
+  }
 }

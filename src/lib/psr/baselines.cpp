@@ -237,11 +237,6 @@ Oriented_points edge_aware_upsample(const Oriented_points& input, std::size_t co
   return out;
 }
 
-std::vector<std::string> method_names()
-{
-  return {"qsr", "apss", "rimls", "ear", "local-fit"};
-}
-
 Oriented_points upsample(const std::string& method, const Oriented_points& input, std::size_t count)
 {
   if(method == "apss")

@@ -43,7 +43,10 @@ Oriented_points rimls_project(const Oriented_points& input, const Oriented_point
 Oriented_points edge_aware_upsample(const Oriented_points& input, std::size_t count);
 
 /// Every upsampling method by name: "qsr", "apss", "rimls", "ear", "local-fit".
-std::vector<std::string> method_names();
+inline std::vector<std::string> method_names()
+{
+  return {"qsr", "apss", "rimls", "ear", "local-fit"};
+}
 
 /// A baseline by name ("apss", "rimls", "ear" or "local-fit") to `count` points; throws
 /// std::invalid_argument for another name.

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -20,6 +21,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <vector>
 
 namespace psr {
 
@@ -36,33 +38,226 @@ struct Silence_cerr
 };
 typedef std::pair<K::Point_3, K::Vector_3> PN;
 
-bool has_ply_normals(const std::string& path)
+/// The vertex element of a PLY file, checked and copied alone (header and data) for CGAL's reader.
+/// CGAL 5.5's reader has undefined behaviour on some malformed headers (a property before any element,
+/// integer coordinates), and parses every element: a face list announcing 2^32 entries makes it
+/// allocate gigabytes. Here the header is checked, the elements before the vertices are skipped, those
+/// after them are never read, and a file too short for what its header announces is refused.
+/// Sets `normals` when the vertices have nx; throws File_error.
+std::string vertex_only_ply(std::istream& in, const std::string& path, bool& normals)
 {
-  std::ifstream in(path, std::ios::binary);
+  auto bad = [&](const std::string& why) { return File_error("cannot read '" + path + "': " + why); };
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_size = in.tellg();
+  in.seekg(0);
   std::string line;
-  bool nx = false;
-  int lines = 0;
-  while(std::getline(in, line) && lines++ < 1000)
+  if(!std::getline(in, line) || (line != "ply" && line != "ply\r"))
+    throw bad("not a PLY file (no 'ply' line)");
+  struct Element
   {
+    std::string name;
+    double count = 0, bytes = 0, properties = 0; // bytes: of one item in binary (the least, with lists)
+    bool lists = false;
+    std::vector<std::string> lines; // its header lines
+  };
+  std::vector<Element> elements;
+  std::string format_line;
+  bool binary = false, end = false;
+  int coordinates = 0;
+  normals = false;
+  const std::vector<std::pair<std::string, int>> types{{"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},
+                                                       {"short", 2}, {"ushort", 2},  {"int16", 2},  {"uint16", 2},
+                                                       {"int", 4},   {"uint", 4},    {"int32", 4},  {"uint32", 4},
+                                                       {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  auto type_size = [&](const std::string& t) {
+    for(const auto& x : types)
+      if(x.first == t)
+        return x.second;
+    return 0;
+  };
+  for(int lines = 0; std::getline(in, line); ++lines)
+  {
+    if(lines > 10000)
+      throw bad("PLY header too long");
+    if(!line.empty() && line.back() == '\r')
+      line.pop_back();
     std::istringstream ls(line);
-    std::string w, type, name;
+    std::string w;
     ls >> w;
     if(w == "end_header")
+    {
+      end = true;
       break;
-    if(w == "property" && (ls >> type >> name) && name == "nx")
-      nx = true;
+    }
+    if(w.empty() || w == "comment" || w == "obj_info")
+      continue;
+    if(w == "format")
+    {
+      std::string f, version;
+      ls >> f >> version;
+      if(f != "ascii" && f != "binary_little_endian" && f != "binary_big_endian")
+        throw bad("unknown PLY format '" + f + "'");
+      if(version != "1.0")
+        throw bad("unknown PLY version '" + version + "'");
+      binary = f != "ascii";
+      format_line = "format " + f + " 1.0";
+    }
+    else if(w == "element")
+    {
+      std::string name, count;
+      ls >> name >> count;
+      if(name.empty() || count.empty() || count.find_first_not_of("0123456789") != std::string::npos ||
+         count.size() > 12)
+        throw bad("malformed PLY element line '" + line + "'");
+      for(const Element& e : elements)
+        if(e.name == name)
+          throw bad("two PLY elements named '" + name + "'");
+      elements.emplace_back();
+      elements.back().name = name;
+      elements.back().count = std::stod(count);
+      elements.back().lines.push_back("element " + name + " " + count);
+    }
+    else if(w == "property")
+    {
+      if(elements.empty())
+        throw bad("PLY property before any element");
+      Element& e = elements.back();
+      const bool vertex = e.name == "vertex";
+      e.properties += 1;
+      std::string type, name;
+      ls >> type;
+      if(type == "list")
+      {
+        std::string count_type, item_type;
+        ls >> count_type >> item_type >> name;
+        if(type_size(count_type) == 0 || type_size(item_type) == 0 || name.empty())
+          throw bad("malformed PLY property line '" + line + "'");
+        if(vertex)
+          throw bad("PLY list property in the vertex element is not supported");
+        e.bytes += type_size(count_type);
+        e.lists = true;
+        e.lines.push_back("property list " + count_type + " " + item_type + " " + name);
+      }
+      else
+      {
+        ls >> name;
+        if(type_size(type) == 0 || name.empty())
+          throw bad("malformed PLY property line '" + line + "'");
+        if(vertex && (name == "x" || name == "y" || name == "z" || name == "nx" || name == "ny" || name == "nz"))
+        {
+          // CGAL's reader reads these as float or double only
+          if(type != "float" && type != "float32" && type != "double" && type != "float64")
+            throw bad("PLY vertex property '" + name + "' of type " + type + " (expected float or double)");
+          coordinates |= name == "x" ? 1 : name == "y" ? 2 : name == "z" ? 4 : 0;
+          normals = normals || name == "nx";
+        }
+        e.bytes += type_size(type);
+        e.lines.push_back("property " + type + " " + name);
+      }
+    }
+    else
+      throw bad("unknown PLY header line '" + line + "'");
   }
-  return nx;
+  if(format_line.empty() || !end)
+    throw bad("incomplete PLY header");
+  std::size_t vertex = elements.size();
+  for(std::size_t k = 0; k < elements.size(); ++k)
+    if(elements[k].name == "vertex")
+      vertex = k;
+  if(vertex == elements.size())
+    throw bad("no vertex element in the PLY header");
+  if(coordinates != 7)
+    throw bad("the PLY vertex element has not got the properties x, y and z");
+  // each item takes its bytes in binary, and at least two characters per property in ascii
+  const double left = double(file_size - in.tellg());
+  double least = 0;
+  for(std::size_t k = 0; k <= vertex; ++k)
+  {
+    const Element& e = elements[k];
+    if(e.count > 0 && e.properties == 0)
+      throw bad("a PLY element of " + std::to_string(static_cast<long long>(e.count)) + " items has no property");
+    least += e.count * (binary ? e.bytes : 2. * e.properties);
+  }
+  if(file_size >= 0 && least > left)
+    throw bad("truncated PLY file (its header announces " + std::to_string(static_cast<long long>(least)) +
+              " bytes or more of data before the end of the vertices, " + std::to_string(static_cast<long long>(left)) +
+              " follow)");
+  std::string out = "ply\n" + format_line + "\n";
+  for(const std::string& l : elements[vertex].lines)
+    out += l + "\n";
+  out += "end_header\n";
+  // skip the elements before the vertices, copy the vertices
+  for(std::size_t k = 0; k <= vertex; ++k)
+  {
+    const Element& e = elements[k];
+    const auto count = static_cast<std::size_t>(e.count);
+    if(binary)
+    {
+      if(e.lists)
+        throw bad("a PLY element with lists before the vertex element is not supported in binary files");
+      const std::size_t bytes = count * static_cast<std::size_t>(e.bytes);
+      if(k < vertex)
+        in.seekg(static_cast<std::streamoff>(bytes), std::ios::cur);
+      else
+      {
+        const std::size_t at = out.size();
+        out.resize(at + bytes);
+        in.read(&out[at], static_cast<std::streamsize>(bytes));
+      }
+      if(!in)
+        throw bad("truncated PLY file");
+    }
+    else
+    {
+      std::size_t items = 0;
+      while(items < count && std::getline(in, line))
+      {
+        if(line.find_first_not_of(" \t\r") == std::string::npos)
+          continue;
+        ++items;
+        if(k == vertex)
+          out += line + "\n";
+      }
+      if(items < count)
+        throw bad("truncated PLY file (" + std::to_string(items) + " of " + std::to_string(count) + " " + e.name +
+                  " lines)");
+    }
+  }
+  return out;
 }
 
-Read_result read_xyz(const std::string& path)
+/// The vertex count an OFF header announces (after the keyword, comments skipped), or -1 if unsure.
+long long off_vertex_count(std::istream& in)
 {
-  std::ifstream in(path);
-  if(!in)
-    throw File_error("cannot open '" + path + "'");
+  std::string token;
+  bool keyword = false;
+  while(in >> token)
+  {
+    if(token[0] == '#')
+    {
+      std::string rest;
+      std::getline(in, rest);
+      continue;
+    }
+    if(!keyword)
+    {
+      keyword = true;
+      if(token.size() >= 3 && token.compare(token.size() - 3, 3, "OFF") == 0)
+        continue; // OFF, COFF, NOFF, STOFF, ...
+    }
+    if(token.find_first_not_of("0123456789") != std::string::npos || token.size() > 18)
+      return -1;
+    return std::stoll(token);
+  }
+  return -1;
+}
+
+Read_result read_xyz(std::istream& in, const std::string& path)
+{
   Read_result r;
   std::string line;
   std::size_t with_normals = 0;
+  std::vector<std::uint8_t> columns; // of each point's line
   while(std::getline(in, line))
   {
     const std::size_t first = line.find_first_not_of(" \t\r");
@@ -97,10 +292,27 @@ Read_result read_xyz(const std::string& path)
     if(c == 6)
       ++with_normals;
     r.points.push_back(p);
+    columns.push_back(static_cast<std::uint8_t>(c));
   }
   if(in.bad())
     throw File_error("error while reading '" + path + "'");
-  r.has_normals = with_normals > 0 && with_normals == r.points.size();
+  // a file mixing 3 and 6 columns: the lines of the minority are the unreadable ones
+  const std::size_t without = r.points.size() - with_normals;
+  if(with_normals > 0 && without > 0)
+  {
+    const std::uint8_t keep = with_normals >= without ? 6 : 3;
+    std::size_t w = 0;
+    for(std::size_t i = 0; i < r.points.size(); ++i)
+      if(columns[i] == keep)
+        r.points[w++] = r.points[i];
+    r.skipped_lines += r.points.size() - w;
+    r.points.resize(w);
+    with_normals = keep == 6 ? w : 0;
+  }
+  bool nonzero = false;
+  for(const Oriented_point& p : r.points)
+    nonzero = nonzero || p.n.squaredNorm() > 0 || !p.n.allFinite();
+  r.has_normals = with_normals > 0 && with_normals == r.points.size() && nonzero;
   return r;
 }
 } // namespace
@@ -125,46 +337,75 @@ Read_result read_point_set(const std::string& path)
   if(S_ISDIR(st.st_mode))
     throw File_error("cannot read '" + path + "': it is a directory");
   const std::string ext = extension(path);
-  if(ext == ".xyz" || ext == ".pwn" || ext == ".txt")
-    return read_xyz(path);
-  Read_result r;
-  std::vector<PN> v;
-  bool ok = false;
+  if(ext != ".xyz" && ext != ".pwn" && ext != ".txt" && ext != ".ply" && ext != ".off")
+    throw File_error("cannot read '" + path + "': unknown format '" + ext + "' (expected .xyz, .ply or .off)");
   std::ifstream in(path, std::ios::binary);
   if(!in)
     throw File_error("cannot open '" + path + "'");
+  return read_point_set(in, ext, path);
+}
+
+Read_result read_point_set(std::istream& in, const std::string& ext, const std::string& path)
+{
+  if(ext == ".xyz" || ext == ".pwn" || ext == ".txt")
+    return read_xyz(in, path);
+  Read_result r;
+  std::vector<PN> v;
+  bool ok = false;
   Silence_cerr silence;
-  if(ext == ".ply")
+  try
   {
-    r.has_normals = has_ply_normals(path);
-    if(r.has_normals)
-      ok = CGAL::IO::read_PLY(in, std::back_inserter(v),
-                              CGAL::parameters::point_map(CGAL::First_of_pair_property_map<PN>())
-                                  .normal_map(CGAL::Second_of_pair_property_map<PN>()));
-    else
+    if(ext == ".ply")
     {
+      std::istringstream vertices(vertex_only_ply(in, path, r.has_normals), std::ios::binary);
+      if(r.has_normals)
+        ok = CGAL::IO::read_PLY(vertices, std::back_inserter(v),
+                                CGAL::parameters::point_map(CGAL::First_of_pair_property_map<PN>())
+                                    .normal_map(CGAL::Second_of_pair_property_map<PN>()));
+      else
+      {
+        std::vector<K::Point_3> p;
+        ok = CGAL::IO::read_PLY(vertices, std::back_inserter(p));
+        for(const K::Point_3& q : p)
+          v.emplace_back(q, CGAL::NULL_VECTOR);
+      }
+    }
+    else if(ext == ".off")
+    {
+      const long long announced = off_vertex_count(in);
+      in.clear();
+      in.seekg(0);
       std::vector<K::Point_3> p;
-      ok = CGAL::IO::read_PLY(in, std::back_inserter(p));
+      ok = CGAL::IO::read_OFF(in, std::back_inserter(p));
+      if(ok && announced >= 0 && static_cast<long long>(p.size()) < announced)
+        throw File_error("cannot read '" + path + "': truncated OFF file (" + std::to_string(p.size()) + " of " +
+                         std::to_string(announced) + " vertices)");
       for(const K::Point_3& q : p)
         v.emplace_back(q, CGAL::NULL_VECTOR);
     }
+    else
+      throw File_error("cannot read '" + path + "': unknown format '" + ext + "' (expected .xyz, .ply or .off)");
   }
-  else if(ext == ".off")
+  catch(const File_error&)
   {
-    std::vector<K::Point_3> p;
-    ok = CGAL::IO::read_OFF(in, std::back_inserter(p));
-    for(const K::Point_3& q : p)
-      v.emplace_back(q, CGAL::NULL_VECTOR);
+    throw;
   }
-  else
-    throw File_error("cannot read '" + path + "': unknown format '" + ext + "' (expected .xyz, .ply or .off)");
+  catch(const std::bad_alloc&)
+  {
+    throw File_error("cannot read '" + path + "': it announces more data than memory holds");
+  }
+  catch(const std::exception& e)
+  {
+    // CGAL's readers throw on some malformed files (e.g. a negative list size)
+    throw File_error("cannot read '" + path + "': not a valid " + ext.substr(1) + " point set (" + e.what() + ")");
+  }
   if(!ok)
     throw File_error("cannot read '" + path + "': not a valid " + ext.substr(1) + " point set");
   std::size_t nonzero = 0;
   for(const PN& p : v)
   {
     const Vec3 n(p.second.x(), p.second.y(), p.second.z());
-    nonzero += n.squaredNorm() > 0;
+    nonzero += n.squaredNorm() > 0 || !n.allFinite();
     r.points.push_back(Oriented_point{Vec3(p.first.x(), p.first.y(), p.first.z()), n});
   }
   r.has_normals = r.has_normals && nonzero > 0;

@@ -8,6 +8,7 @@
 
 #include "psr/shapes.h"
 
+#include <iosfwd>
 #include <stdexcept>
 #include <string>
 
@@ -29,6 +30,10 @@ struct Read_result
 
 /// Reads a point set; throws File_error if the file is missing, a directory, or unreadable.
 Read_result read_point_set(const std::string& path);
+
+/// Reads a point set of format `ext` (".xyz", ".ply", ".off") from a stream; `path` names it in messages.
+/// Throws File_error if it is not a valid point set of that format.
+Read_result read_point_set(std::istream& in, const std::string& ext, const std::string& path);
 
 /// Writes `points` with normals, .xyz (x y z nx ny nz) or binary .ply chosen by the extension. The file
 /// is written under a temporary name and renamed, so it appears complete or not at all.

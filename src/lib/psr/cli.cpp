@@ -1,0 +1,194 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+
+#include "psr/cli.h"
+
+#include "psr/baselines.h"
+#include "psr/evaluation.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace psr {
+
+const char* const tool_usage =
+    "usage: super_resolve INPUT -o OUTPUT [options]\n"
+    "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing, and oriented\n"
+    "          when their signs are not consistent\n"
+    "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
+    "options:\n"
+    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
+    "  --similarity-radius S  similarity radius (default: from the data)\n"
+    "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
+    "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
+    "  --max-similar K        similar patches per patch (default 16; 0: local fit only)\n"
+    "  --method M             qsr (default), or a baseline to compare with: apss, rimls, ear, local-fit\n"
+    "                         (baselines make --output-size points, default 4 times the input)\n"
+    "  --output-size N        exact number of output points (default: natural density)\n"
+    "  --threads T            threads (default: all cores)\n"
+    "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
+    "  --no-robust            least squares instead of L1 fits\n"
+    "  --no-registration      lift similar patches without registering them\n"
+    "  --quiet                print nothing but errors\n"
+    "  -h, --help             this help\n";
+
+namespace {
+
+double parse_double(const std::string& opt, const std::string& v)
+{
+  std::istringstream s(v);
+  double x;
+  if(!(s >> x) || !s.eof() || !std::isfinite(x))
+    throw Usage_error("option " + opt + " expects a finite number, got '" + v + "'");
+  return x;
+}
+
+long long parse_int(const std::string& opt, const std::string& v, long long lo, long long hi)
+{
+  std::istringstream s(v);
+  long long x;
+  if(!(s >> x) || !s.eof() || x < lo || x > hi)
+    throw Usage_error("option " + opt + " expects an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                      "], got '" + v + "'");
+  return x;
+}
+
+} // namespace
+
+Tool_options parse_arguments(const std::vector<std::string>& args)
+{
+  Tool_options t;
+  Qsr_options& o = t.qsr;
+  for(std::size_t i = 0; i < args.size(); ++i)
+  {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if(i + 1 >= args.size())
+        throw Usage_error("option " + a + " expects a value");
+      return args[++i];
+    };
+    if(a == "-h" || a == "--help")
+    {
+      t.help = true;
+      return t;
+    }
+    else if(a == "-o" || a == "--output")
+      t.output = value();
+    else if(a == "--patch-radius")
+      o.patch_radius = parse_double(a, value());
+    else if(a == "--similarity-radius")
+      o.similarity_radius = parse_double(a, value());
+    else if(a == "--lr-bins")
+      o.lr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
+    else if(a == "--sr-bins")
+      o.sr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 256));
+    else if(a == "--max-similar")
+      o.max_similar = static_cast<unsigned int>(parse_int(a, value(), 0, 4096));
+    else if(a == "--output-size")
+      o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
+    else if(a == "--threads")
+      o.threads = static_cast<int>(parse_int(a, value(), 1, 1024));
+    else if(a == "--method")
+    {
+      t.method = value();
+      const auto names = method_names();
+      if(std::find(names.begin(), names.end(), t.method) == names.end())
+        throw Usage_error("unknown method '" + t.method + "' (qsr, apss, rimls, ear or local-fit)");
+    }
+    else if(a == "--remove-outliers")
+      t.remove_outliers = true;
+    else if(a == "--no-robust")
+      o.robust = false;
+    else if(a == "--no-registration")
+      o.registration = false;
+    else if(a == "--quiet")
+      t.quiet = true;
+    else if(!a.empty() && a[0] == '-')
+      throw Usage_error("unknown option '" + a + "'");
+    else if(t.input.empty())
+      t.input = a;
+    else
+      throw Usage_error("unexpected argument '" + a + "'");
+  }
+  if(t.input.empty())
+    throw Usage_error("no input file");
+  if(t.output.empty())
+    throw Usage_error("no output file (-o OUTPUT)");
+  if(o.patch_radius < 0 || o.similarity_radius < 0)
+    throw Usage_error("radii must be positive");
+  {
+    // refuse to overwrite the input: the same path, or another name of the same file
+    struct stat a, b;
+    if(t.input == t.output || (::stat(t.input.c_str(), &a) == 0 && ::stat(t.output.c_str(), &b) == 0 &&
+                               a.st_dev == b.st_dev && a.st_ino == b.st_ino))
+      throw Usage_error("the output '" + t.output + "' is the input file");
+  }
+  const std::string ext = extension(t.output);
+  if(ext != ".xyz" && ext != ".ply")
+    throw Usage_error("output '" + t.output + "' must end in .xyz or .ply");
+  return t;
+}
+
+std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, const std::string& name)
+{
+  std::vector<std::string> messages;
+  Oriented_points& pts = in.points;
+  if(pts.empty())
+    throw File_error("'" + name + "' holds no point");
+  if(in.skipped_lines)
+    messages.push_back("warning: skipped " + std::to_string(in.skipped_lines) + " unreadable lines");
+  {
+    // CGAL's normal estimation and orientation need finite coordinates
+    const std::size_t before = pts.size();
+    pts.erase(std::remove_if(pts.begin(), pts.end(), [](const Oriented_point& q) { return !q.p.allFinite(); }),
+              pts.end());
+    if(pts.size() < before)
+      messages.push_back("warning: ignored " + std::to_string(before - pts.size()) +
+                         " points with non-finite coordinates");
+    if(pts.empty())
+      throw File_error("'" + name + "' holds no point with finite coordinates");
+  }
+  const unsigned int k = 18;
+  if(!in.has_normals)
+  {
+    if(pts.size() < 20)
+      throw File_error("'" + name + "' has too few points (" + std::to_string(pts.size()) + ") to estimate normals");
+    estimate_normals(pts, k);
+    const std::size_t unoriented = orient_normals_mst(pts, k);
+    messages.push_back("estimated normals by jet fitting (18 neighbours) and oriented them by MST" +
+                       (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string()));
+  }
+  else
+  {
+    const double conflicts = orientation_conflict_fraction(pts);
+    if(conflicts > CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction)
+    {
+      // the file's normals have random signs (a scanner's or PCA's): keep their directions, orient them
+      const std::size_t before = pts.size();
+      pts.erase(std::remove_if(pts.begin(), pts.end(),
+                               [](const Oriented_point& q) { return !q.n.allFinite() || !(q.n.norm() > 0); }),
+                pts.end());
+      if(pts.size() < 20)
+        throw File_error("'" + name + "' has too few points with normals (" + std::to_string(pts.size()) +
+                         ") to orient them");
+      const std::size_t unoriented = orient_normals_mst(pts, k);
+      messages.push_back(
+          "warning: the normals are not consistently oriented (" + std::to_string(std::lround(100 * conflicts)) +
+          "% of neighbouring normals point to opposite sides); oriented them by MST (18 neighbours)" +
+          (unoriented ? ", " + std::to_string(unoriented) + " could not be oriented" : std::string()) +
+          (pts.size() < before ? ", " + std::to_string(before - pts.size()) + " points with zero normals dropped"
+                               : std::string()));
+    }
+  }
+  if(remove_outliers)
+  {
+    const std::size_t removed = psr::remove_outliers(pts);
+    messages.push_back("removed " + std::to_string(removed) + " outliers (CGAL::remove_outliers, 24 neighbours)");
+  }
+  return messages;
+}
+
+} // namespace psr

@@ -1,0 +1,54 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// libFuzzer target: the super_resolve command line. The bytes are split at NUL characters into the
+// arguments. The parser accepts them or refuses them with psr::Usage_error; what it accepts is a
+// valid setting for the library (it never throws Invalid_parameter for it).
+
+#include "psr/cli.h"
+
+#include <CGAL/super_resolve_point_set.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
+{
+  std::vector<std::string> args(1);
+  for(std::size_t i = 0; i < size; ++i)
+    if(data[i] == 0)
+      args.emplace_back();
+    else
+      args.back().push_back(static_cast<char>(data[i]));
+  try
+  {
+    const psr::Tool_options t = psr::parse_arguments(args);
+    if(t.help)
+      return 0;
+    if(t.input.empty() || t.output.empty() || t.input == t.output)
+      std::abort();
+    namespace PSRI = CGAL::Point_set_super_resolution::internal;
+    PSRI::Settings s;
+    s.patch_radius = t.qsr.patch_radius;
+    s.similarity_radius = t.qsr.similarity_radius;
+    s.lr_side = static_cast<int>(t.qsr.lr_bins);
+    s.sr_side = static_cast<int>(t.qsr.sr_bins);
+    s.max_similar = t.qsr.max_similar;
+    s.threads = t.qsr.threads;
+    try
+    {
+      PSRI::check_settings(s);
+    }
+    catch(const CGAL::Point_set_super_resolution::Invalid_parameter& e)
+    {
+      // the only setting the parser cannot see alone: sr below lr, refused by the library with its name
+      if(e.parameter() != "number_of_super_resolution_bins")
+        std::abort();
+    }
+  }
+  catch(const psr::Usage_error&)
+  {}
+  return 0;
+}
