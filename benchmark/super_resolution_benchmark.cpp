@@ -70,6 +70,8 @@ struct Row
   std::string method;
   psr::Metrics m;
   double seconds = 0;
+  double peak_mb = -1;     ///< measured peak resident memory of the run, above what was there before
+  double estimate_mb = -1; ///< QSR's own estimate of its peak (its memory guard)
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0)
@@ -82,8 +84,12 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
 {
   Row r;
   r.method = method;
-  const auto t0 = std::chrono::steady_clock::now();
   psr::Oriented_points out;
+  psr::Report local_report;
+  if(!report)
+    report = &local_report;
+  const psr::Peak_memory memory;
+  const auto t0 = std::chrono::steady_clock::now();
   if(method == "input")
     out = c.input;
   else if(method == "local fit")
@@ -107,8 +113,11 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
     else if(method == "QSR (least squares)")
       o.robust = false;
     out = psr::super_resolve(c.input, o, report);
+    r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
   r.seconds = method == "input" ? 0 : seconds_since(t0);
+  if(method != "input" && memory.available())
+    r.peak_mb = memory.peak_bytes() / 1e6;
   r.m = psr::measure(out, c.truth, [&](const psr::Vec3& q) { return c.shape->distance(q); });
   return r;
 }
@@ -117,11 +126,16 @@ void print_rows(const std::vector<Row>& rows, double diagonal)
 {
   std::printf(
       "| method | coverage | coverage / diag | accuracy | accuracy / diag | p99 | normal error (deg) | points | "
-      "seconds |\n|---|---|---|---|---|---|---|---|---|\n");
+      "seconds | peak MB (estimate) |\n|---|---|---|---|---|---|---|---|---|---|\n");
   for(const Row& r : rows)
-    std::printf("| %s | %.3g | %.3g%% | %.3g | %.3g%% | %.3g | %.1f | %zu | %.2f |\n", r.method.c_str(), r.m.coverage,
-                100 * r.m.coverage / diagonal, r.m.accuracy, 100 * r.m.accuracy / diagonal, r.m.p99,
-                r.m.mean_normal_error_deg, r.m.size, r.seconds);
+  {
+    char memory[64] = "";
+    if(r.peak_mb >= 0)
+      std::snprintf(memory, sizeof memory, r.estimate_mb >= 0 ? "%.0f (%.0f)" : "%.0f", r.peak_mb, r.estimate_mb);
+    std::printf("| %s | %.3g | %.3g%% | %.3g | %.3g%% | %.3g | %.1f | %zu | %.2f | %s |\n", r.method.c_str(),
+                r.m.coverage, 100 * r.m.coverage / diagonal, r.m.accuracy, 100 * r.m.accuracy / diagonal, r.m.p99,
+                r.m.mean_normal_error_deg, r.m.size, r.seconds, memory);
+  }
   std::fflush(stdout);
 }
 

@@ -9,5 +9,6 @@ cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end 
   >> build-sanitize.log 2>&1 || { tail -n 50 build-sanitize.log; exit 1; }
 cd build-sanitize
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-# everything but the long end-to-end comparisons, which the normal build runs
+# everything but the long end-to-end comparisons and the memory measurements (ASan changes them), which
+# the normal build runs
 ctest --output-on-failure -j 2 --timeout 900 -E "TexturedTorus|EndToEnd|^tool$|example|benchmark|table2"

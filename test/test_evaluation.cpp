@@ -2,10 +2,12 @@
 
 #include "psr/baselines.h"
 #include "psr/evaluation.h"
+#include "psr/qsr.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 namespace {
@@ -143,4 +145,42 @@ TEST(Baselines, EdgeAwareUpsamplingReachesTheSize)
   const psr::Oriented_points out = psr::edge_aware_upsample(in, 6000);
   EXPECT_GE(out.size(), 5000u);
   EXPECT_LT(rms_sphere_error(out, 0.7), 0.01);
+}
+
+TEST(PeakMemory, MeasuresATouchedAllocation)
+{
+  const psr::Peak_memory memory;
+  if(!memory.available())
+    GTEST_SKIP() << "the resident high-water mark cannot be reset here";
+  {
+    std::vector<char> block(200u << 20);
+    for(std::size_t i = 0; i < block.size(); i += 4096)
+      block[i] = static_cast<char>(i);
+    EXPECT_EQ(block[4096], static_cast<char>(4096));
+  }
+  EXPECT_GT(memory.peak_bytes(), 195e6);
+  EXPECT_LT(memory.peak_bytes(), 260e6);
+}
+
+// The memory guard's estimate (issue 4) against what a run really takes: never below it, and not so far
+// above that the guard refuses runs that would fit.
+TEST(PeakMemory, QsrEstimateBoundsItsPeak)
+{
+  auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
+  const psr::Oriented_points input = shape->sample(12000, 3);
+  for(std::size_t output : {std::size_t(0), std::size_t(48000)})
+  {
+    psr::Qsr_options o;
+    o.output_size = output;
+    psr::Report report;
+    const psr::Peak_memory memory;
+    if(!memory.available())
+      GTEST_SKIP() << "the resident high-water mark cannot be reset here";
+    const psr::Oriented_points out = psr::super_resolve(input, o, &report);
+    const double peak = memory.peak_bytes();
+    std::printf("output %zu points: peak %.0f MB, estimate %.0f MB\n", out.size(), peak / 1e6,
+                report.estimated_memory_bytes / 1e6);
+    EXPECT_GT(report.estimated_memory_bytes, peak);
+    EXPECT_LT(report.estimated_memory_bytes, 3. * peak);
+  }
 }

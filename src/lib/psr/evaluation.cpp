@@ -13,6 +13,13 @@
 #include <CGAL/remove_outliers.h>
 #include <CGAL/property_map.h>
 
+#if defined(__linux__)
+#include <malloc.h>
+#endif
+
+#include <fstream>
+#include <string>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -45,6 +52,45 @@ std::vector<Vec3> positions(const Oriented_points& pts)
   return v;
 }
 } // namespace
+
+namespace {
+/// a "Vm...:" line of /proc/self/status, in bytes (-1 if absent)
+double proc_status_bytes(const std::string& key)
+{
+  std::ifstream in("/proc/self/status");
+  std::string k;
+  double value;
+  std::string unit;
+  while(in >> k)
+  {
+    if(k == key)
+      return (in >> value) ? value * 1024. : -1.;
+    std::getline(in, unit);
+  }
+  return -1.;
+}
+} // namespace
+
+Peak_memory::Peak_memory()
+{
+#if defined(__linux__)
+  malloc_trim(0);
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";
+  clear.close();
+  m_start = proc_status_bytes("VmRSS:");
+  // the reset worked if the high-water mark is back to the current resident size
+  const double hwm = proc_status_bytes("VmHWM:");
+  m_available = clear.good() && m_start > 0 && hwm > 0 && hwm <= 1.05 * m_start + 4096. * 256;
+#endif
+}
+
+double Peak_memory::peak_bytes() const
+{
+  if(!m_available)
+    return 0.;
+  return std::max(0., proc_status_bytes("VmHWM:") - m_start);
+}
 
 double rms(const std::vector<double>& v)
 {

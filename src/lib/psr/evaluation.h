@@ -55,6 +55,22 @@ Metrics measure(const Oriented_points& output, const Oriented_points& truth,
 /// points by sample elimination. What interpolation alone gives, without similar patches.
 Oriented_points local_fit_upsample(const Oriented_points& input, std::size_t count, unsigned int k = 18);
 
+/// The peak memory of a piece of work: construct it before, read peak_bytes() after. On Linux it resets
+/// the kernel's high-water mark of the resident set (/proc/self/clear_refs) after returning freed memory
+/// to the system (malloc_trim), and gives the high-water mark's rise above the resident size at the
+/// start. Elsewhere, or where the mark cannot be reset, available() is false and peak_bytes() 0.
+class Peak_memory
+{
+public:
+  Peak_memory();
+  bool available() const { return m_available; }
+  double peak_bytes() const;
+
+private:
+  bool m_available = false;
+  double m_start = 0;
+};
+
 /// Root mean square of values.
 double rms(const std::vector<double>& v);
 

@@ -34,9 +34,12 @@ inline double estimated_peak_bytes(std::size_t n, double samples_per_patch, int 
   const double index = N * (12 * 8. + 16.) /* descriptor kd-tree entries */ + N * 64. /* 3D kd-tree */;
   const double matches = N * double(max_similar) * 48.;
   const double fine = N * 5. * sr * sr;
-  const double candidates =
-      3. * double(output) *
-      (2 * 24. /* point, normal */ * 2 /* concatenation */ + 12 * 12. /* neighbour lists of the elimination */);
+  // about 3 candidates per output point; in the elimination each has about 11 neighbours within twice
+  // Yuksel's radius, and each elimination pushes its neighbours' new weights on the heap
+  const double candidates = 3. * double(output) *
+                            (2 * 24. /* point, normal */ * 2.5 /* per patch with slack, then gathered */ +
+                             32. /* kd-tree */ + 2 * 11 * 8. /* neighbour lists, blocks then gathered */ +
+                             16. /* offsets, weights */ + 16. * 8.5 /* heap entries, stale ones included */);
   return patches + index + matches + fine + candidates;
 }
 
