@@ -11,4 +11,4 @@ cd build-sanitize
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # everything but the long end-to-end comparisons and the memory measurements (ASan changes them), which
 # the normal build runs
-ctest --output-on-failure -j 2 --timeout 900 -E "TexturedTorus|EndToEnd|^tool$|example|benchmark|table2"
+ctest --output-on-failure -j 2 --timeout 900 -E "TexturedTorus|EndToEnd|PeakMemory|^tool$|example|benchmark|table2"
