@@ -36,6 +36,7 @@ add_library(psr_support STATIC
   src/lib/psr/io.cpp
   src/lib/psr/cli.cpp
   src/lib/psr/shapes.cpp
+  src/lib/psr/mesh_shape.cpp
   src/lib/psr/evaluation.cpp
   src/lib/psr/baselines.cpp)
 target_include_directories(psr_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src/lib)

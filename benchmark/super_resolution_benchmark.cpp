@@ -4,8 +4,10 @@
 // super_resolution_benchmark: the evaluation protocol of doc/evaluation.md, printed as markdown tables.
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation]
-//                              [--shape NAME] [--points N] [--seed S] [--threads T] [--period P]
+//                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
 //
+// NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
+// --mesh adds FILE to the table of every shape.
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -34,7 +36,8 @@ struct Config
   int threads = 0;
   double period_in_spacings = 4; ///< texture period, in input spacings
   std::string shape = "bumpy-sphere";
-  psr::Qsr_options qsr; ///< base options of every QSR run (grid sides, radii)
+  std::vector<std::string> meshes; ///< added to the table of every shape
+  psr::Qsr_options qsr;            ///< base options of every QSR run (grid sides, radii)
 };
 
 struct Case
@@ -255,7 +258,10 @@ void shapes_table(const Config& cfg)
 {
   std::printf("\n## Every shape: %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n", cfg.points,
               cfg.period_in_spacings);
-  for(const std::string& name : psr::shape_names())
+  std::vector<std::string> names = psr::shape_names();
+  for(const std::string& m : cfg.meshes)
+    names.push_back("mesh:" + m);
+  for(const std::string& name : names)
   {
     Case c = make_case(name, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
     std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
@@ -293,6 +299,8 @@ int main(int argc, char** argv)
       ta = true;
     else if(a == "--shape")
       cfg.shape = value();
+    else if(a == "--mesh")
+      cfg.meshes.push_back(value());
     else if(a == "--points")
       cfg.points = std::stoul(value());
     else if(a == "--seed")

@@ -5,6 +5,9 @@
 // for the README's example and for trying the tool without data.
 //
 //   generate_shape SHAPE OUTPUT.xyz [--points N] [--period P] [--amplitude A] [--noise F] [--seed S]
+//
+// SHAPE is a generator (sinusoid-plane, ...) or mesh:FILE for any triangle mesh (.off, .ply, .obj, .stl),
+// scaled to a diagonal of 2 and displaced by the texture when the amplitude is not 0.
 
 #include "psr/evaluation.h"
 #include "psr/io.h"
@@ -24,7 +27,7 @@ int main(int argc, char** argv)
                  "  shapes:";
     for(const std::string& s : psr::shape_names())
       std::cerr << " " << s;
-    std::cerr << "\n";
+    std::cerr << " mesh:FILE (a triangle mesh, .off/.ply/.obj/.stl)\n";
     return 2;
   }
   try

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <random>
 
 namespace {
@@ -183,4 +184,80 @@ TEST(PeakMemory, QsrEstimateBoundsItsPeak)
     EXPECT_GT(report.estimated_memory_bytes, peak);
     EXPECT_LT(report.estimated_memory_bytes, 3. * peak);
   }
+}
+
+namespace {
+/// A cube of side 2 as an .off of six quads, outward or inward (reversed) faces.
+std::string write_cube(const std::string& name, bool reversed)
+{
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream out(path);
+  out << "OFF\n8 6 0\n";
+  for(int i = 0; i < 8; ++i)
+    out << (i & 1 ? 1 : -1) << ' ' << (i & 2 ? 1 : -1) << ' ' << (i & 4 ? 1 : -1) << '\n';
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for(const auto& q : quads)
+    if(reversed)
+      out << "4 " << q[3] << ' ' << q[2] << ' ' << q[1] << ' ' << q[0] << '\n';
+    else
+      out << "4 " << q[0] << ' ' << q[1] << ' ' << q[2] << ' ' << q[3] << '\n';
+  return path;
+}
+} // namespace
+
+TEST(Shapes, MeshSamplesAreUniformOnTheSurfaceWithOutwardNormals)
+{
+  for(bool reversed : {false, true})
+  {
+    auto cube = psr::make_shape("mesh:" + write_cube("cube.off", reversed), 0., 0.);
+    const double side = 2. / std::sqrt(3.); // scaled to a diagonal of 2
+    EXPECT_NEAR(cube->diagonal(), 2., 1e-12);
+    EXPECT_NEAR(cube->area(), 6 * side * side, 1e-9);
+    const psr::Oriented_points pts = cube->sample(12000, 3);
+    ASSERT_EQ(pts.size(), 12000u);
+    int per_face[6] = {0, 0, 0, 0, 0, 0};
+    for(const psr::Oriented_point& p : pts)
+    {
+      ASSERT_LT(cube->distance(p.p), 1e-12);
+      ASSERT_NEAR(p.n.norm(), 1., 1e-12);
+      // the normal is the face's axis, pointing outwards
+      int axis;
+      p.n.cwiseAbs().maxCoeff(&axis);
+      ASSERT_NEAR(std::abs(p.n[axis]), 1., 1e-12);
+      ASSERT_NEAR(p.p[axis] * p.n[axis], 0.5 * side, 1e-12) << (reversed ? "reversed faces" : "");
+      ++per_face[2 * axis + (p.n[axis] > 0)];
+    }
+    for(int c : per_face) // uniform by area: 2000 each, binomial sigma about 41
+      EXPECT_NEAR(c, 2000, 200);
+    EXPECT_NEAR(cube->distance(psr::Vec3(0, 0, 0)), 0.5 * side, 1e-12);
+    EXPECT_NEAR(cube->distance(psr::Vec3(2, 0, 0)), 2 - 0.5 * side, 1e-12);
+  }
+}
+
+TEST(Shapes, DisplacedMeshCarriesTheTextureAndItsDistance)
+{
+  const std::string path = write_cube("cube_displaced.off", false);
+  auto flat = psr::make_shape("mesh:" + path, 0., 0.);
+  const double period = 0.2, amplitude = 0.01;
+  auto bumpy = psr::make_shape("mesh:" + path, period, amplitude);
+  EXPECT_DOUBLE_EQ(bumpy->texture_period, period);
+  const psr::Oriented_points pts = bumpy->sample(5000, 4);
+  double worst = 0, deepest = 0;
+  for(const psr::Oriented_point& p : pts)
+  {
+    worst = std::max(worst, bumpy->distance(p.p));
+    deepest = std::max(deepest, flat->distance(p.p));
+    ASSERT_NEAR(p.n.norm(), 1., 1e-9);
+  }
+  EXPECT_LT(worst, 1e-9);              // on the displaced truth
+  EXPECT_GT(deepest, 0.5 * amplitude); // the texture is there (at most 0.67 A on these faces: cos(w z) there)
+  EXPECT_LT(deepest, 1.5 * amplitude); // and only the texture (sqrt 2 A at the cube's edges)
+  // off the surface, along the normal, away from the cube's edges
+  for(const psr::Oriented_point& p : pts)
+    if(p.p.cwiseAbs().minCoeff() < 0.3)
+    {
+      EXPECT_NEAR(bumpy->distance(p.p + 0.002 * p.n), 0.002, 2e-4);
+      break;
+    }
+  EXPECT_THROW(psr::make_shape("mesh:/nonexistent.off", 0., 0.), std::runtime_error);
 }

@@ -76,6 +76,17 @@ expect_error "input and output the same file" 2 "$dir/same.xyz" -o "$dir/same.xy
 check "input left unchanged" "cmp -s '$dir/in.xyz' '$dir/same.xyz'"
 check "no partial or temporary output left" "[ -z \"\$(ls -A '$dir' | grep -E '^e[0-9]|\\.tmp')\" ]"
 
+# any triangle mesh as ground truth, with the repeated texture, then super-resolved
+{
+  echo "OFF"; echo "8 6 0"
+  for z in -1 1; do for y in -1 1; do for x in -1 1; do echo "$x $y $z"; done; done; done
+  echo "4 0 2 3 1"; echo "4 4 5 7 6"; echo "4 0 1 5 4"; echo "4 2 6 7 3"; echo "4 0 4 6 2"; echo "4 1 3 7 5"
+} > "$dir/cube.off"
+out=$("$gen" "mesh:$dir/cube.off" "$dir/cube.xyz" --points 3000 --period 0.15 --amplitude 0.01 2>&1); rc=$?
+check "generates a textured scan of a mesh ($out)" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/cube.xyz') -gt 2800 ]"
+"$tool" "$dir/cube.xyz" -o "$dir/cube_out.xyz" --quiet; rc=$?
+check "super-resolves it" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/cube_out.xyz') -gt 4000 ]"
+
 # 5% far outliers: removed by --remove-outliers, and the output stays on the surface
 "$gen" knurled-torus "$dir/outl.xyz" --points 3000 --period 0.05 --amplitude 0.004 --outliers 0.05 > /dev/null
 out=$("$tool" "$dir/outl.xyz" -o "$dir/outl_out.xyz" --remove-outliers 2>&1); rc=$?

@@ -18,7 +18,7 @@ namespace {
 const double pi = 3.14159265358979323846;
 }
 
-struct Shape::Distance_index
+struct Parametric_shape::Distance_index
 {
   int G = 0;
   std::vector<Vec3> points;
@@ -28,7 +28,7 @@ struct Shape::Distance_index
 
 Shape::~Shape() = default;
 
-void Shape::wrap(double& s, double& t) const
+void Parametric_shape::wrap(double& s, double& t) const
 {
   const double ls = s1 - s0, lt = t1 - t0;
   if(periodic_s)
@@ -41,14 +41,14 @@ void Shape::wrap(double& s, double& t) const
     t = std::min(t1, std::max(t0, t));
 }
 
-static void derivatives(const Shape& S, double s, double t, Vec3& Xs, Vec3& Xt)
+static void derivatives(const Parametric_shape& S, double s, double t, Vec3& Xs, Vec3& Xt)
 {
   const double hs = 1e-6 * (S.s1 - S.s0), ht = 1e-6 * (S.t1 - S.t0);
   Xs = (S.position(s + hs, t) - S.position(s - hs, t)) / (2 * hs);
   Xt = (S.position(s, t + ht) - S.position(s, t - ht)) / (2 * ht);
 }
 
-Vec3 Shape::normal(double s, double t) const
+Vec3 Parametric_shape::normal(double s, double t) const
 {
   Vec3 Xs, Xt;
   derivatives(*this, s, t, Xs, Xt);
@@ -64,14 +64,14 @@ Vec3 Shape::normal(double s, double t) const
   return n.normalized();
 }
 
-double Shape::area_element(double s, double t) const
+double Parametric_shape::area_element(double s, double t) const
 {
   Vec3 Xs, Xt;
   derivatives(*this, s, t, Xs, Xt);
   return Xs.cross(Xt).norm();
 }
 
-double Shape::area() const
+double Parametric_shape::area() const
 {
   const int G = 400;
   double a = 0;
@@ -82,7 +82,7 @@ double Shape::area() const
   return a;
 }
 
-double Shape::diagonal() const
+double Parametric_shape::diagonal() const
 {
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   const int G = 200;
@@ -96,7 +96,7 @@ double Shape::diagonal() const
   return (hi - lo).norm();
 }
 
-Oriented_points Shape::sample(std::size_t count, std::uint64_t seed) const
+Oriented_points Parametric_shape::sample(std::size_t count, std::uint64_t seed) const
 {
   // rejection sampling against the largest area element
   double amax = 0;
@@ -119,7 +119,7 @@ Oriented_points Shape::sample(std::size_t count, std::uint64_t seed) const
   return out;
 }
 
-const Shape::Distance_index& Shape::index() const
+const Parametric_shape::Distance_index& Parametric_shape::index() const
 {
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
@@ -141,7 +141,7 @@ const Shape::Distance_index& Shape::index() const
   return *m_index;
 }
 
-double Shape::distance(const Vec3& q) const
+double Parametric_shape::distance(const Vec3& q) const
 {
   const Distance_index& idx = index();
   std::vector<std::pair<std::uint32_t, double>> nn;
@@ -193,7 +193,7 @@ double Shape::distance(const Vec3& q) const
 
 namespace {
 
-class Displaced_shape : public Shape
+class Displaced_shape : public Parametric_shape
 {
 public:
   typedef std::function<Vec3(double, double)> Map;
@@ -314,6 +314,8 @@ std::unique_ptr<Shape> make_shape(const std::string& name, double period, double
     return make_knurled_torus(0.6, 0.25, period, amplitude);
   if(name == "smooth-torus")
     return make_smooth_torus(0.6, 0.25);
+  if(name.compare(0, 5, "mesh:") == 0)
+    return make_mesh_shape(name.substr(5), period, amplitude);
   throw std::invalid_argument("unknown shape '" + name + "'");
 }
 

@@ -26,33 +26,44 @@ struct Oriented_point
 };
 typedef std::vector<Oriented_point> Oriented_points;
 
-/// A parametric surface over [s0, s1] x [t0, t1] (periodic in s and/or t when said).
+/// A ground-truth surface: samples with oriented normals, and the exact distance to it.
 class Shape
 {
 public:
   virtual ~Shape();
   virtual std::string name() const = 0;
+  /// `count` points uniformly distributed by area, with unit normals; deterministic for a seed
+  virtual Oriented_points sample(std::size_t count, std::uint64_t seed) const = 0;
+  /// distance from q to the surface (exact up to numerical precision)
+  virtual double distance(const Vec3& q) const = 0;
+  /// surface area, bounding-box diagonal
+  virtual double area() const = 0;
+  virtual double diagonal() const = 0;
+  /// the period of the texture in units of length (0: no texture); used to choose sampling densities
+  double texture_period = 0;
+  double texture_amplitude = 0;
+};
+
+/// A parametric surface over [s0, s1] x [t0, t1] (periodic in s and/or t when said).
+class Parametric_shape : public Shape
+{
+public:
   /// position on the surface at parameters (s, t)
   virtual Vec3 position(double s, double t) const = 0;
   /// a direction on the outer side of the surface at (s, t), to orient normals (zero: as parametrised)
   virtual Vec3 outside(double, double) const { return Vec3::Zero(); }
   double s0 = 0, s1 = 1, t0 = 0, t1 = 1;
   bool periodic_s = false, periodic_t = false;
-  /// the period of the texture in units of length (0: no texture); used to choose sampling densities
-  double texture_period = 0;
-  double texture_amplitude = 0;
 
   /// unit normal at (s, t), from the derivatives (orientation: the base shape's outside / +z)
   Vec3 normal(double s, double t) const;
   /// area element |X_s x X_t|
   double area_element(double s, double t) const;
-  /// `count` points uniformly distributed by area, with normals; deterministic for a seed
-  Oriented_points sample(std::size_t count, std::uint64_t seed) const;
-  /// distance from q to the surface (exact up to numerical precision)
-  double distance(const Vec3& q) const;
-  /// surface area, bounding-box diagonal
-  double area() const;
-  double diagonal() const;
+  Oriented_points sample(std::size_t count, std::uint64_t seed) const override;
+  /// by Gauss-Newton from the nearest points of a dense parameter grid
+  double distance(const Vec3& q) const override;
+  double area() const override;
+  double diagonal() const override;
 
   struct Distance_index;
 
@@ -75,8 +86,22 @@ std::unique_ptr<Shape> make_knurled_torus(double R, double a, double period, dou
 /// a smooth torus without texture
 std::unique_ptr<Shape> make_smooth_torus(double R, double a);
 
-/// Every generator by name: sinusoid-plane, sinusoid-cylinder, bumpy-sphere, knurled-torus, smooth-torus.
-/// Sizes are set so that each shape has a diagonal of about 2 and its texture a period of `period`.
+/// A triangle mesh (.off, .ply, .obj or .stl, read with CGAL::IO::read_polygon_soup; polygons are fanned
+/// into triangles), centred and scaled to a diagonal of 2, carrying, when `amplitude` is not 0, the
+/// repeated displacement A cos(w x) cos(w y) cos(w z) (w = 2 pi / period) along its vertex normals after
+/// midpoint subdivision down to edges of period / 8. The displaced mesh is the truth: samples uniform by
+/// area with the normals of their triangles, exact distance by an AABB tree. Triangles are oriented
+/// consistently (CGAL::Polygon_mesh_processing::orient_polygon_soup) and outwards when the mesh is
+/// closed. Throws std::runtime_error for a file without triangles.
+std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, double amplitude);
+/// The same from triangles in memory (indices into `vertices`).
+std::unique_ptr<Shape> make_mesh_shape(const std::vector<Vec3>& vertices,
+                                       const std::vector<std::vector<std::size_t>>& polygons, double period,
+                                       double amplitude, const std::string& name);
+
+/// Every generator by name: sinusoid-plane, sinusoid-cylinder, bumpy-sphere, knurled-torus, smooth-torus,
+/// and "mesh:FILE" for make_mesh_shape(FILE, ...). Sizes are set so that each shape has a diagonal of
+/// about 2 and its texture a period of `period`.
 std::unique_ptr<Shape> make_shape(const std::string& name, double period, double amplitude);
 std::vector<std::string> shape_names();
 
