@@ -5,13 +5,16 @@
 //
 // d_sim is the RMS height difference over the bins valid in both descriptors (infinite when they share
 // fewer than half of the bins); w_sim = exp(-d_sim^2 / (2 r_sim^2)); a patch is similar when
-// d_sim <= r_sim. Each descriptor is stored once and queried in both frame orientations.
+// d_sim <= r_sim. Each descriptor is indexed in both frame orientations (as measured, and turned half a
+// turn), so that one search finds both.
 //
-// The search walks a CGAL kd-tree over the descriptors projected onto their first principal axes, in
-// increasing projected distance. An orthonormal projection never lengthens a distance, so the walk
-// stops exactly once the projected distance exceeds the largest distance still of interest (r_sim, or
-// the k-th best exact distance found so far); candidates are re-ranked with the exact masked d_sim.
-// (Exact for descriptors whose bins are all valid; invalid bins are filled with 0, the quadric.)
+// The descriptors are projected onto their first 12 principal axes; a CGAL kd-tree splits on the first
+// 3. An orthonormal projection never lengthens a distance, so a range search of radius
+// r_sim sqrt(m_lr^2) in the tree, filtered by the 12 projected coordinates, holds every similar patch;
+// where it would hold too many, the tree is walked in increasing projected distance instead, until that
+// distance exceeds the largest one still of interest (the k-th best exact distance found so far).
+// Candidates are re-ranked with the exact masked d_sim. (Exact for descriptors whose bins are all valid;
+// invalid bins are filled with 0, the quadric.)
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
@@ -206,34 +209,55 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
 class Descriptor_index
 {
 public:
+  /// descriptors are projected onto their first `reduced_dimension` principal axes; the kd-tree splits
+  /// on the first `tree_dimension` of them only (a kd-tree of 30,000 points in 12 dimensions splits each
+  /// axis about once and visits most of its cells), and the others filter what it finds
   static constexpr int reduced_dimension = 12;
+  static constexpr int tree_dimension = 3;
   struct Entry
   {
     std::array<double, reduced_dimension> c;
     std::uint32_t set, patch;
+    bool flipped; ///< the descriptor turned half a turn (both orientations are indexed)
   };
   struct Coordinates
   {
     typedef const double* result_type;
     const double* operator()(const Entry& e) const { return e.c.data(); }
-    const double* operator()(const Entry& e, int) const { return e.c.data() + reduced_dimension; }
+    const double* operator()(const Entry& e, int) const { return e.c.data() + tree_dimension; }
   };
-  typedef CGAL::Search_traits<double, Entry, const double*, Coordinates, CGAL::Dimension_tag<reduced_dimension>> Traits;
+  typedef CGAL::Search_traits<double, Entry, const double*, Coordinates, CGAL::Dimension_tag<tree_dimension>> Traits;
   typedef CGAL::Kd_tree<Traits> Tree;
   typedef CGAL::Orthogonal_incremental_neighbor_search<Traits> Incremental_search;
   typedef CGAL::Fuzzy_sphere<Traits> Sphere;
   struct Too_many_candidates
   {};
-  /// output iterator of a range search that gives up past `limit` results
+  /// squared distance between the projections of two descriptors, or more than `bound` (stops early)
+  static double projected_squared_distance(const Entry& a, const Entry& b, double bound)
+  {
+    double d = 0;
+    for(int k = 0; k < reduced_dimension && d <= bound; ++k)
+    {
+      const double t = a.c[k] - b.c[k];
+      d += t * t;
+    }
+    return d;
+  }
+  /// output iterator of a range search: keeps the entries within `bound` of `query` in all the projected
+  /// coordinates, and gives up past `limit` of them
   struct Collector
   {
     std::vector<const Entry*>* out;
     std::size_t limit;
+    const Entry* query;
+    double bound; // squared
     Collector& operator*() { return *this; }
     Collector& operator++() { return *this; }
     Collector operator++(int) { return *this; }
     Collector& operator=(const Entry& e)
     {
+      if(projected_squared_distance(e, *query, bound) > bound)
+        return *this;
       out->push_back(&e);
       if(out->size() > limit)
         throw Too_many_candidates();
@@ -251,18 +275,21 @@ public:
     for(std::uint32_t s = 0; s < sets.size(); ++s)
       for(std::uint32_t i = 0; i < sets[s]->size(); ++i)
         if(sets[s]->patch_valid[i])
-        {
-          Entry e;
-          project(sets[s]->descriptor(i), sets[s]->descriptor_valid(i), false, e.c);
-          e.set = s;
-          e.patch = i;
-          entries.push_back(e);
-        }
+          for(int o = 0; o < 2; ++o)
+          {
+            Entry e;
+            project(sets[s]->descriptor(i), sets[s]->descriptor_valid(i), o == 1, e.c);
+            e.set = s;
+            e.patch = i;
+            e.flipped = o == 1;
+            entries.push_back(e);
+          }
     m_tree.reset(new Tree(entries.begin(), entries.end()));
     m_tree->build();
   }
 
-  std::size_t size() const { return m_tree->size(); }
+  /// the number of descriptors indexed (each in two orientations)
+  std::size_t size() const { return m_tree->size() / 2; }
 
   /// The similar patches of patch `i` of set `query_set` with d_sim <= `radius`, at most `k` of them,
   /// best first, the query itself excluded. Pass `radius` = infinity for the k nearest.
@@ -292,15 +319,15 @@ public:
       bool flipped;
     };
     std::vector<Candidate> best; // sorted, at most k
-    auto consider = [&](const Entry& e, bool flipped, double worst) {
+    auto consider = [&](const Entry& e, double worst) {
       if(e.set == query_set && e.patch == i)
         return;
       const Patch_set& ps = *m_sets[e.set];
-      // the query turned half a turn against b equals the query against b turned half a turn
-      const double d = similarity_distance(a, va, ps.descriptor(e.patch), ps.descriptor_valid(e.patch), m_nb, flipped);
+      const double d =
+          similarity_distance(a, va, ps.descriptor(e.patch), ps.descriptor_valid(e.patch), m_nb, e.flipped);
       if(!(d <= worst))
         return;
-      Candidate c{d, e.set, e.patch, flipped};
+      Candidate c{d, e.set, e.patch, e.flipped};
       auto pos = std::upper_bound(best.begin(), best.end(), c, [](const Candidate& x, const Candidate& y) {
         return x.d < y.d || (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
       });
@@ -308,28 +335,30 @@ public:
       if(best.size() > k)
         best.pop_back();
     };
-    for(int orientation = 0; orientation < 2; ++orientation)
+    // one search finds both orientations of the similar patches
+    Entry q;
+    project(a, va, false, q.c);
+    bool done = false;
+    if(std::isfinite(radius))
     {
-      const bool flipped = orientation == 1;
-      Entry q;
-      project(a, va, flipped, q.c);
-      if(std::isfinite(radius))
+      // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
+      // the projection; give up past a bound and walk incrementally instead
+      std::vector<const Entry*> found;
+      const std::size_t limit = 512 * k + 2048;
+      try
       {
-        // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
-        // the projection; give up past a bound and walk incrementally instead
-        std::vector<const Entry*> found;
-        const std::size_t limit = 256 * k + 1024;
-        try
-        {
-          Sphere sphere(q, radius * std::sqrt(double(m_nb)) * (1. + 1e-9));
-          m_tree->search(Collector{&found, limit}, sphere);
-          for(const Entry* e : found)
-            consider(*e, flipped, radius);
-          continue;
-        }
-        catch(const Too_many_candidates&)
-        {}
+        const double R = radius * std::sqrt(double(m_nb)) * (1. + 1e-9);
+        Sphere sphere(q, R);
+        m_tree->search(Collector{&found, limit, &q, R * R}, sphere);
+        for(const Entry* e : found)
+          consider(*e, radius);
+        done = true;
       }
+      catch(const Too_many_candidates&)
+      {}
+    }
+    if(!done)
+    {
       Incremental_search search(*m_tree, q);
       for(auto it = search.begin(); it != search.end(); ++it)
       {
@@ -337,7 +366,11 @@ public:
         const double worst = best.size() < k ? radius : std::min(radius, best.back().d);
         if(lower > worst)
           break;
-        consider(it->first, flipped, worst);
+        // the other projected coordinates give a tighter lower bound
+        const double bound = std::isfinite(worst) ? worst * worst * m_nb * (1. + 1e-9) : worst;
+        if(projected_squared_distance(it->first, q, bound) > bound)
+          continue;
+        consider(it->first, worst);
       }
     }
     // a patch found in both orientations keeps the better one
