@@ -63,9 +63,9 @@ TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
   EXPECT_LT(o.qsr.accuracy, o.local_fit.accuracy);
 }
 
-// A period of 2 spacings (the sampling limit) is not reached yet: QSR 0.00447 against 0.00422 for the
-// local fit on this case; 3 to 6 spacings pass.
-INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(3., 4., 5., 6.));
+// From 2 spacings per period (the sampling limit; QSR 0.00414 against 0.00422 for the local fit, the
+// narrowest margin) to 6.
+INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 3., 4., 5., 6.));
 
 TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
 {

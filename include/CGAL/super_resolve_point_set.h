@@ -209,7 +209,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       index.radius_query(points[i], probe.gather_radius(), nb);
       gathered += double(nb.size());
     }
-    const int sr_bound = s.sr_side > 0 ? s.sr_side : 2 * s.lr_side;
+    const int sr_bound = s.sr_side > 0 ? s.sr_side : 3 * s.lr_side;
     const double output_bound = s.output_count > 0
                                     ? double(s.output_count)
                                     : 1.3 * double(n) * double(sr_bound * sr_bound) / double(s.lr_side * s.lr_side);
@@ -312,10 +312,11 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   report.mean_number_of_similar_patches = sum_c / double(valid_patches);
   if(s.sr_side == 0)
   {
-    // m_sr = sqrt(K) m_lr (paper section 7.1), from the low resolution up to twice it
+    // m_sr = sqrt(K) m_lr (paper section 7.1), from the low resolution up to three times it (K = 9): the
+    // fine grid and its cost grow as m_sr^2
     const double K = report.mean_similarity_weight_sum;
     s.sr_side = static_cast<int>(std::lround(std::sqrt(K) * s.lr_side));
-    s.sr_side = std::max(s.lr_side, std::min(2 * s.lr_side, s.sr_side));
+    s.sr_side = std::max(s.lr_side, std::min(3 * s.lr_side, s.sr_side));
   }
   report.number_of_super_resolution_bins = s.sr_side;
   stage_done("similar patches");
@@ -593,7 +594,7 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
        \cgalParamDescription{the side `m_sr` of the super-resolution grid}
        \cgalParamType{unsigned int}
        \cgalParamDefault{`0`, meaning `sqrt(K) m_lr` with `K` the mean sum of similarity weights (paper,
-                         section 7.1), clamped to [`m_lr`, `2 m_lr`]}
+                         section 7.1), clamped to [`m_lr`, `3 m_lr`]}
      \cgalParamNEnd
      \cgalParamNBegin{maximum_number_of_similar_patches}
        \cgalParamDescription{at most this many similar patches, the most similar, enhance each patch;
