@@ -5,22 +5,19 @@
 
 #include "psr/baselines.h"
 #include "psr/cli.h"
-#include "psr/evaluation.h"
 #include "psr/io.h"
 #include "psr/qsr.h"
 
 #include <unistd.h>
 
-#include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
-#include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 

@@ -610,13 +610,22 @@ TEST(Projection, ProjectsOntoASphere)
 // ---------------------------------------------------------------------------------------------------
 // Stage 6: resampling
 
-TEST(PoissonResampling, ExactCountAndMinimumDistance)
+namespace {
+/// `n` points uniform in the unit square z = 0
+std::vector<Vec3> random_unit_square(int n, unsigned seed)
 {
-  std::mt19937 rng(14);
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> U(0, 1);
   std::vector<Vec3> pts;
-  for(int i = 0; i < 20000; ++i)
+  for(int i = 0; i < n; ++i)
     pts.emplace_back(U(rng), U(rng), 0);
+  return pts;
+}
+} // namespace
+
+TEST(PoissonResampling, ExactCountAndMinimumDistance)
+{
+  const std::vector<Vec3> pts = random_unit_square(20000, 14);
   const auto kept = eliminate_samples(pts, 5000, 1., 0.);
   EXPECT_EQ(kept.size(), 5000u);
   // sample elimination spreads the kept points: the minimum distance beats a random subset's by far
@@ -641,11 +650,7 @@ TEST(PoissonResampling, ExactCountAndMinimumDistance)
 
 TEST(PoissonResampling, CancellationStopsBothPhases)
 {
-  std::mt19937 rng(15);
-  std::uniform_real_distribution<double> U(0, 1);
-  std::vector<Vec3> pts;
-  for(int i = 0; i < 100000; ++i)
-    pts.emplace_back(U(rng), U(rng), 0);
+  const std::vector<Vec3> pts = random_unit_square(100000, 15);
   for(double stop_at : {0.1, 0.7}) // in the neighbour lists, then in the elimination
   {
     std::vector<double> seen;
