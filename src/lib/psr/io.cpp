@@ -4,8 +4,7 @@
 #include "psr/io.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/IO/read_off_points.h>
-#include <CGAL/IO/read_ply_points.h>
+#include <CGAL/IO/read_points.h> // the OFF, PLY and XYZ point readers, in CGAL 5.5 and 6
 #include <CGAL/IO/write_ply_points.h>
 #include <CGAL/property_map.h>
 

@@ -5,10 +5,15 @@
 
 #include "psr/shapes.h"
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/AABB_tree.h>
+#if CGAL_VERSION_NR >= CGAL_VERSION_NUMBER(6, 0, 0)
+#include <CGAL/AABB_traits_3.h>
+#include <CGAL/AABB_triangle_primitive_3.h>
+#else
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#endif
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
 
@@ -27,8 +32,13 @@ namespace {
 
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
 typedef std::vector<K::Triangle_3>::const_iterator Triangle_iterator;
+#if CGAL_VERSION_NR >= CGAL_VERSION_NUMBER(6, 0, 0) // the _3 names of CGAL 6; the old ones are deprecated
+typedef CGAL::AABB_triangle_primitive_3<K, Triangle_iterator> Primitive;
+typedef CGAL::AABB_tree<CGAL::AABB_traits_3<K, Primitive>> Tree;
+#else
 typedef CGAL::AABB_triangle_primitive<K, Triangle_iterator> Primitive;
 typedef CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>> Tree;
+#endif
 typedef std::array<std::size_t, 3> Triangle;
 
 const double pi = 3.14159265358979323846;
