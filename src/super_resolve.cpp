@@ -127,7 +127,8 @@ int main(int argc, char** argv)
       std::cout << "patches: " << report.number_of_patches
                 << ", similar patches per patch: " << report.mean_number_of_similar_patches
                 << " (weight sum K = " << report.mean_similarity_weight_sum
-                << "), candidates: " << report.number_of_candidates << "\n";
+                << "), candidates: " << report.number_of_candidates << ", resampled by " << report.resampling_method
+                << "\n";
       std::cout << "stages:";
       for(const auto& st : report.stage_seconds)
         std::cout << " " << st.first << " " << st.second << " s;";

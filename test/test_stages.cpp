@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
 
@@ -646,6 +647,48 @@ TEST(PoissonResampling, ExactCountAndMinimumDistance)
   EXPECT_EQ(disk, eliminate_samples(pts, 0, 1., r));
   EXPECT_EQ(disk, eliminate_samples(pts, 0, 1., r, 2));
   EXPECT_EQ(kept, eliminate_samples(pts, 5000, 1., 0., 2));
+}
+
+// With CGAL 6.1 or later the exact-count mode is CGAL's poisson_eliminate(): same count, indices found
+// back (duplicated points included), and as even a spread as ours. scripts/cgal6.sh runs this test.
+TEST(PoissonResampling, CgalPoissonEliminateMatchesOursWhenCgalHasIt)
+{
+#ifndef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
+  EXPECT_FALSE(uses_cgal_poisson_eliminate());
+  GTEST_SKIP() << "CGAL " << CGAL_VERSION_STR << " has no poisson_eliminate() (CGAL 6.1+): scripts/cgal6.sh tests it";
+#else
+  EXPECT_TRUE(uses_cgal_poisson_eliminate());
+  std::vector<Vec3> pts = random_unit_square(20000, 14);
+  for(int i = 0; i < 200; ++i) // exact duplicates: each index may be kept once
+    pts.push_back(pts[i]);
+  const auto ours = eliminate_samples(pts, 5000, 1., 0.);
+  const auto cgal = eliminate_samples_with_cgal(pts, 5000, 1.);
+  ASSERT_EQ(cgal.size(), 5000u);
+  for(std::size_t k = 1; k < cgal.size(); ++k)
+    ASSERT_LT(cgal[k - 1], cgal[k]);
+  ASSERT_LT(cgal.back(), pts.size());
+  auto spread = [&](const std::vector<std::uint32_t>& kept, double& dmin, double& dmean) {
+    dmin = 1;
+    dmean = 0;
+    for(std::size_t a = 0; a < kept.size(); ++a)
+    {
+      double nearest = 1;
+      for(std::size_t b = 0; b < kept.size(); ++b)
+        if(b != a)
+          nearest = std::min(nearest, (pts[kept[a]] - pts[kept[b]]).norm());
+      dmin = std::min(dmin, nearest);
+      dmean += nearest / double(kept.size());
+    }
+  };
+  double ours_min, ours_mean, cgal_min, cgal_mean;
+  spread(ours, ours_min, ours_mean);
+  spread(cgal, cgal_min, cgal_mean);
+  std::printf("nearest-neighbour distance, min / mean: ours %.5f / %.5f, CGAL %.5f / %.5f\n", ours_min, ours_mean,
+              cgal_min, cgal_mean);
+  EXPECT_GT(cgal_min, 0.4 * poisson_radius_for_count(1., 5000) * 2);
+  EXPECT_NEAR(cgal_mean, ours_mean, 0.1 * ours_mean);
+  EXPECT_EQ(eliminate_samples_with_cgal(pts, pts.size() + 1, 1.).size(), pts.size());
+#endif
 }
 
 TEST(PoissonResampling, CancellationStopsBothPhases)

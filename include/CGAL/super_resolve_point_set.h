@@ -426,9 +426,25 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
 
   // stage 6: resampling
   progress.begin_stage(0.95, 0.05);
-  const std::vector<std::uint32_t> kept = s.output_count > 0
-                                              ? eliminate_samples(cp, target, area, 0., threads, &progress)
-                                              : eliminate_samples(cp, 0, area, d_sr, threads, &progress);
+  std::vector<std::uint32_t> kept;
+  if(s.output_count == 0)
+  {
+    report.resampling_method = "sample elimination to a radius";
+    kept = eliminate_samples(cp, 0, area, d_sr, threads, &progress);
+  }
+  else if(uses_cgal_poisson_eliminate())
+  {
+    report.resampling_method = "CGAL::poisson_eliminate";
+#ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
+    kept = eliminate_samples_with_cgal(cp, target, area); // cannot be cancelled while it runs
+    progress.report(1.);
+#endif
+  }
+  else
+  {
+    report.resampling_method = "sample elimination to a count";
+    kept = eliminate_samples(cp, target, area, 0., threads, &progress);
+  }
   if(progress.cancelled())
     return false;
   out_points.clear();
@@ -604,7 +620,9 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
      \cgalParamNEnd
      \cgalParamNBegin{number_of_output_points}
        \cgalParamDescription{the number of output points, reached exactly by sample elimination when the
-                             candidates are enough}
+                             candidates are enough: `CGAL::poisson_eliminate()` with CGAL 6.1 or later
+                             (one thread; a cancellation waits for its end), the package's own
+                             elimination otherwise or with `CGAL_PSR_NO_CGAL_POISSON_ELIMINATE` defined}
        \cgalParamType{unsigned int}
        \cgalParamDefault{`0`, meaning a Poisson-disk sampling of radius `d_sr = 2 r / m_sr`, the width of
                          the super-resolution bins}
@@ -674,8 +692,9 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   typedef typename Kernel::Point_3 Point;
   typedef typename Kernel::Vector_3 Vector;
 
-  CGAL_static_assertion_msg(NP_helper::has_normal_map(),
-                            "Error: super_resolve_point_set() needs oriented normals: give a normal_map");
+  // (NP_helper::has_normal_map() changed its signature in CGAL 6; this form works in 5.5 and 6)
+  static_assert(!parameters::is_default_parameter<NamedParameters, internal_np::normal_t>::value,
+                "Error: super_resolve_point_set() needs oriented normals: give a normal_map");
 
   PointMap point_map = NP_helper::get_const_point_map(points, np);
   NormalMap normal_map = NP_helper::get_normal_map(points, np);

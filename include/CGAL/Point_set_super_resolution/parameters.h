@@ -91,6 +91,9 @@ struct Super_resolution_report
   double mean_similarity_weight_sum = 0;     ///< the paper's K (self included)
   std::size_t number_of_candidates = 0;
   std::size_t number_of_output_points = 0;
+  /// how the candidates were resampled: "CGAL::poisson_eliminate" (an exact count, CGAL 6.1 or later),
+  /// "sample elimination to a count" or "sample elimination to a radius" (the package's own)
+  std::string resampling_method;
   bool cancelled = false;
   // wall times in seconds, in pipeline order
   std::vector<std::pair<std::string, double>> stage_seconds;

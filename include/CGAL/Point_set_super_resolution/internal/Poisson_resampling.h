@@ -2,11 +2,17 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 //
 // Stage 6: Poisson-disk resampling by weighted sample elimination (Yuksel, "Sample Elimination for
-// Generating Poisson Disk Sample Sets", Computer Graphics Forum 2015), the operation that CGAL 6.1
-// provides as `CGAL::poisson_eliminate()`; Debian's CGAL 5.5 has not got it, so it is written here.
+// Generating Poisson Disk Sample Sets", Computer Graphics Forum 2015).
 //
 // Two modes: an exact output count (the weights of the paper with weight limiting), or a Poisson-disk
 // radius (eliminate until no two samples are closer than the radius).
+//
+// CGAL 6.1 provides the exact-count mode as `CGAL::poisson_eliminate()`. With CGAL 6.1 or later (and
+// unless CGAL_PSR_NO_CGAL_POISSON_ELIMINATE is defined) the pipeline uses it for that mode, through
+// `eliminate_samples_with_cgal()`. Debian 12's CGAL 5.5 has not got it, so `eliminate_samples()` is
+// written here; it is also used for the radius mode, which CGAL's function has not got. CGAL's function
+// runs on one thread and cannot be cancelled while it runs; ours builds its neighbour lists in parallel
+// and polls the callback.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POISSON_RESAMPLING_H
@@ -14,8 +20,17 @@
 #include <CGAL/Point_set_super_resolution/internal/Parallel.h>
 #include <CGAL/Point_set_super_resolution/internal/Point_index.h>
 
+#include <CGAL/config.h>
+
+#if CGAL_VERSION_NR >= CGAL_VERSION_NUMBER(6, 1, 0) && !defined(CGAL_PSR_NO_CGAL_POISSON_ELIMINATE)
+#define CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE 1
+#include <CGAL/poisson_eliminate.h>
+#endif
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <queue>
 #include <vector>
 
@@ -179,6 +194,70 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
       kept.push_back(static_cast<std::uint32_t>(i));
   return kept;
 }
+
+/// True when the exact-count mode of the pipeline is CGAL's `poisson_eliminate()`.
+constexpr bool uses_cgal_poisson_eliminate()
+{
+#ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
+  return true;
+#else
+  return false;
+#endif
+}
+
+#ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
+/// The exact-count mode by CGAL's `poisson_eliminate()` (CGAL 6.1 or later), with the same r_max
+/// as `eliminate_samples()` (from `area`, not from the bounding box as CGAL's default would):
+/// returns the indices (increasing) of the min(target_count, points.size()) samples kept.
+inline std::vector<std::uint32_t> eliminate_samples_with_cgal(const std::vector<Vec3>& points, std::size_t target_count,
+                                                              double area)
+{
+  typedef Local_kernel::Point_3 Point_3;
+  const std::size_t n = points.size();
+  std::vector<std::uint32_t> kept;
+  if(target_count >= n)
+  {
+    kept.resize(n);
+    for(std::size_t i = 0; i < n; ++i)
+      kept[i] = static_cast<std::uint32_t>(i);
+    return kept;
+  }
+  if(target_count == 0)
+    return kept;
+  std::vector<Point_3> pts;
+  pts.reserve(n);
+  for(const Vec3& p : points)
+    pts.emplace_back(p.x(), p.y(), p.z());
+  std::vector<Point_3> out;
+  out.reserve(target_count);
+  // CGAL's maximum_radius is the neighbourhood radius, 2 r_max in Yuksel's notation
+  CGAL::poisson_eliminate(
+      pts, target_count, std::back_inserter(out),
+      CGAL::parameters::dimension(2).maximum_radius(2. * poisson_radius_for_count(area, target_count)));
+  // CGAL returns the points, not their indices: find them again in lexicographic order (a point that
+  // occurs several times is given each of its indices once)
+  std::vector<std::uint32_t> order(n);
+  for(std::size_t i = 0; i < n; ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  auto less = [&](std::uint32_t a, std::uint32_t b) { return pts[a] < pts[b] || (pts[a] == pts[b] && a < b); };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<std::uint8_t> taken(n, 0);
+  kept.reserve(out.size());
+  for(const Point_3& q : out)
+  {
+    auto it =
+        std::lower_bound(order.begin(), order.end(), q, [&](std::uint32_t a, const Point_3& b) { return pts[a] < b; });
+    while(it != order.end() && pts[*it] == q && taken[*it])
+      ++it;
+    if(it == order.end() || !(pts[*it] == q))
+      continue; // cannot happen: CGAL outputs input points
+    taken[*it] = 1;
+    kept.push_back(*it);
+  }
+  std::sort(kept.begin(), kept.end());
+  return kept;
+}
+#endif
 
 } // namespace internal
 } // namespace Point_set_super_resolution
