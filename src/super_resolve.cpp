@@ -121,6 +121,11 @@ int main(int argc, char** argv)
                 << ", " << report.number_of_threads << " threads\n";
       if(report.number_of_duplicate_points)
         std::cout << "warning: ignored " << report.number_of_duplicate_points << " duplicated points\n";
+      if(report.number_of_approximate_searches * 10 > report.number_of_patches)
+        std::cout << "warning: the similar-patch search stopped at its budget for "
+                  << report.number_of_approximate_searches << " of " << report.number_of_patches
+                  << " patches, which keep the best found (their descriptors are much alike: is the texture finer "
+                     "than the sampling?)\n";
       if(report.number_of_dropped_points)
         std::cout << "warning: ignored " << report.number_of_dropped_points
                   << " points with non-finite coordinates or zero normals\n";

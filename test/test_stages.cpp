@@ -358,6 +358,66 @@ TEST(SimilaritySearch, SimilarPatchesLieWholePeriodsApart)
   EXPECT_GT(far, total / 2) << "most similar patches should come from other periods";
 }
 
+// Descriptors that are pure noise (a texture finer than the sampling) are alike in every projected
+// axis: an exact search would visit most of the index for each query. It stops at its budget, says so,
+// and still returns true neighbours, best first.
+TEST(SimilaritySearch, NoiseDescriptorsStopAtTheBudgetWithNearMatches)
+{
+  const int n = 30000, side = 5, nb = side * side;
+  Patch_set ps;
+  ps.lr_grid.side = side;
+  ps.lr_grid.bin_width = 0.01;
+  ps.frames.resize(n);
+  ps.patch_valid.assign(n, 1);
+  ps.bin_valid.assign(std::size_t(n) * nb, 1);
+  ps.heights.resize(std::size_t(n) * nb);
+  std::mt19937 rng(21);
+  std::normal_distribution<float> noise(0.f, 0.001f);
+  for(float& h : ps.heights)
+    h = noise(rng);
+  const std::vector<const Patch_set*> sets{&ps};
+  Descriptor_index index(sets);
+  const std::size_t k = 16;
+  int approximate = 0, queries = 0;
+  double recall = 0;
+  std::vector<Match> m;
+  for(int i = 0; i < n; i += 1501)
+  {
+    // the radius of the 16th nearest, found exhaustively
+    std::vector<double> d;
+    for(int j = 0; j < n; ++j)
+      if(j != i)
+        d.push_back(std::min(similarity_distance(ps.descriptor(i), ps.descriptor_valid(i), ps.descriptor(j),
+                                                 ps.descriptor_valid(j), nb, false),
+                             similarity_distance(ps.descriptor(i), ps.descriptor_valid(i), ps.descriptor(j),
+                                                 ps.descriptor_valid(j), nb, true)));
+    std::sort(d.begin(), d.end());
+    const double radius = d[k - 1] * (1. + 1e-6);
+    const bool exact = index.query(0, static_cast<std::uint32_t>(i), radius, k, m);
+    ++queries;
+    ASSERT_FALSE(m.empty());
+    for(std::size_t t = 0; t < m.size(); ++t)
+    {
+      EXPECT_LE(m[t].distance, radius * (1. + 1e-5));
+      if(t > 0)
+        EXPECT_GE(m[t].distance, m[t - 1].distance);
+    }
+    // every match is within the 16th exact distance, so the count is the recall of the true 16
+    if(exact)
+      EXPECT_EQ(m.size(), k);
+    else
+    {
+      ++approximate;
+      recall += double(m.size()) / double(k);
+    }
+  }
+  ASSERT_GT(approximate, 0);
+  recall /= approximate;
+  std::printf("noise descriptors: %d of %d searches approximate, their recall %.2f\n", approximate, queries, recall);
+  EXPECT_GE(approximate, queries / 3) << "noise should exhaust the budget";
+  EXPECT_GT(recall, 0.4);
+}
+
 TEST(SimilaritySearch, RangeQueryAgreesWithExhaustiveSearch)
 {
   const auto s = sinusoid_scan(4000, 0.3, 0.02, 5, 0.001, 8);
@@ -370,7 +430,7 @@ TEST(SimilaritySearch, RangeQueryAgreesWithExhaustiveSearch)
     if(!s->patches.patch_valid[i])
       continue;
     const double radius = 0.004;
-    index.query(0, static_cast<std::uint32_t>(i), radius, 1000, m);
+    EXPECT_TRUE(index.query(0, static_cast<std::uint32_t>(i), radius, 1000, m)) << "within its budget: exact";
     // exhaustive: every patch (either orientation) within the radius, all bins valid in both
     std::size_t expected = 0;
     for(std::size_t j = 0; j < s->c.p.size(); ++j)

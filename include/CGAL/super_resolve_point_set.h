@@ -285,11 +285,12 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   progress.begin_stage(0.3, 0.2);
   std::vector<std::vector<Match>> matches(n);
   std::vector<double> weight_sum(n, 0.);
+  std::vector<std::uint8_t> approximate(n, 0);
   parallel_for(n, threads, progress, [&](std::size_t i, int) {
     if(!patches.patch_valid[i] || s.max_similar == 0)
       return;
     std::vector<Match>& mi = matches[i];
-    dindex.query(0, static_cast<std::uint32_t>(i), s.similarity_radius, s.max_similar, mi);
+    approximate[i] = !dindex.query(0, static_cast<std::uint32_t>(i), s.similarity_radius, s.max_similar, mi);
     for(Match& m : mi)
     {
       m.weight = static_cast<float>(similarity_weight(m.distance, s.similarity_radius));
@@ -308,6 +309,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       sum_w += 1. + weight_sum[i];
       sum_c += double(matches[i].size());
     }
+  report.number_of_approximate_searches =
+      static_cast<std::size_t>(std::count(approximate.begin(), approximate.end(), std::uint8_t(1)));
   report.mean_similarity_weight_sum = sum_w / double(valid_patches);
   report.mean_number_of_similar_patches = sum_c / double(valid_patches);
   if(s.sr_side == 0)

@@ -89,6 +89,9 @@ struct Super_resolution_report
   std::size_t number_of_patches = 0;         ///< input points whose local fit succeeded
   double mean_number_of_similar_patches = 0; ///< mean count, self excluded
   double mean_similarity_weight_sum = 0;     ///< the paper's K (self included)
+  /// patches whose similar-patch search reached its budget and kept the best found so far: many when
+  /// the descriptors are alike (a texture finer than the sampling, or noise above the detail)
+  std::size_t number_of_approximate_searches = 0;
   std::size_t number_of_candidates = 0;
   std::size_t number_of_output_points = 0;
   /// how the candidates were resampled: "CGAL::poisson_eliminate" (an exact count, CGAL 6.1 or later),

@@ -15,6 +15,12 @@
 // distance exceeds the largest one still of interest (the k-th best exact distance found so far).
 // Candidates are re-ranked with the exact masked d_sim. (Exact for descriptors whose bins are all valid;
 // invalid bins are filled with 0, the quadric.)
+//
+// The walk has a budget of visited descriptors (`walk_budget()`). Where the descriptors are alike in
+// their first projected axes (a texture finer than the sampling makes them noise), an exact walk visits
+// most of the index for every query, and the stage grows as the square of the input. Past the budget
+// the walk stops with the best found so far, which are among the nearest in the projection; the query
+// then says it was approximate.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILARITY_SEARCH_H
@@ -291,18 +297,27 @@ public:
   /// the number of descriptors indexed (each in two orientations)
   std::size_t size() const { return m_tree->size() / 2; }
 
+  /// How many descriptors a search that asks for `k` of them within a finite radius (or the k nearest)
+  /// walks at most: beyond it the result is approximate.
+  static std::size_t walk_budget(std::size_t k, bool finite_radius)
+  {
+    const std::size_t limit = 512 * k + 2048; // as the range search's
+    return finite_radius ? limit : 8 * limit;
+  }
+
   /// The similar patches of patch `i` of set `query_set` with d_sim <= `radius`, at most `k` of them,
-  /// best first, the query itself excluded. Pass `radius` = infinity for the k nearest.
-  void query(std::uint32_t query_set, std::uint32_t i, double radius, std::size_t k, std::vector<Match>& out,
+  /// best first, the query itself excluded. Pass `radius` = infinity for the k nearest. Returns false
+  /// when the search reached its budget (`walk_budget()`) and the result is approximate.
+  bool query(std::uint32_t query_set, std::uint32_t i, double radius, std::size_t k, std::vector<Match>& out,
              std::vector<std::uint32_t>* out_sets = nullptr) const
   {
     const Patch_set& qs = *m_sets[query_set];
-    query_descriptor(qs.descriptor(i), qs.descriptor_valid(i), radius, k, query_set, i, out, out_sets);
+    return query_descriptor(qs.descriptor(i), qs.descriptor_valid(i), radius, k, query_set, i, out, out_sets);
   }
 
   /// The same for any descriptor `a` (with validity `va`) on the same grid, excluding patch
   /// `exclude_patch` of set `exclude_set` (pass an out-of-range set to exclude nothing).
-  void query_descriptor(const float* a, const std::uint8_t* va, double radius, std::size_t k, std::uint32_t exclude_set,
+  bool query_descriptor(const float* a, const std::uint8_t* va, double radius, std::size_t k, std::uint32_t exclude_set,
                         std::uint32_t exclude_patch, std::vector<Match>& out,
                         std::vector<std::uint32_t>* out_sets = nullptr) const
   {
@@ -310,7 +325,7 @@ public:
     if(out_sets)
       out_sets->clear();
     if(k == 0 || size() == 0)
-      return;
+      return true;
     const std::uint32_t query_set = exclude_set, i = exclude_patch;
     struct Candidate
     {
@@ -338,7 +353,7 @@ public:
     // one search finds both orientations of the similar patches
     Entry q;
     project(a, va, false, q.c);
-    bool done = false;
+    bool done = false, exact = true;
     if(std::isfinite(radius))
     {
       // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
@@ -360,8 +375,15 @@ public:
     if(!done)
     {
       Incremental_search search(*m_tree, q);
+      const std::size_t budget = walk_budget(k, std::isfinite(radius));
+      std::size_t visited = 0;
       for(auto it = search.begin(); it != search.end(); ++it)
       {
+        if(++visited > budget)
+        {
+          exact = false;
+          break;
+        }
         const double lower = std::sqrt(std::max(0., it->second) / m_nb);
         const double worst = best.size() < k ? radius : std::min(radius, best.back().d);
         if(lower > worst)
@@ -390,6 +412,7 @@ public:
       if(out_sets)
         out_sets->push_back(c.set);
     }
+    return exact;
   }
 
 private:
