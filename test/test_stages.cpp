@@ -5,6 +5,8 @@
 #include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
 #include <CGAL/Point_set_super_resolution/internal/Projection.h>
 #include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+#include <CGAL/compute_average_spacing.h>
+#include <CGAL/super_resolve_point_set.h>
 
 #include <gtest/gtest.h>
 
@@ -101,6 +103,36 @@ double analytic_residue(const Local_frame& frame, double u, double v, const std:
 
 // ---------------------------------------------------------------------------------------------------
 // Stage 1: frames
+
+// The pass that sets the parameters: CGAL's average spacing on clean data, the orientation check, the
+// same on any number of threads.
+TEST(NeighbourhoodStatistics, CgalAverageSpacingAndOrientationConflicts)
+{
+  Cloud c = sphere(1., 5000, 31);
+  const Point_index index(c.p);
+  Progress none(nullptr);
+  const Neighbourhood_statistics one = neighbourhood_statistics(c.p, c.n, index, 1, none);
+  const Neighbourhood_statistics two = neighbourhood_statistics(c.p, c.n, index, 2, none);
+  std::vector<Local_kernel::Point_3> pts;
+  for(const Vec3& p : c.p)
+    pts.emplace_back(p.x(), p.y(), p.z());
+  const double cgal = CGAL::compute_average_spacing<CGAL::Sequential_tag>(pts, 6);
+  EXPECT_NEAR(one.average_spacing, cgal, 1e-9 * cgal);
+  EXPECT_EQ(one.average_spacing, two.average_spacing);
+  EXPECT_EQ(one.orientation_conflict_fraction, 0.);
+  // random signs: about half the pairs conflict; an outlier far away does not move the spacing
+  std::mt19937 rng(32);
+  for(Vec3& n : c.n)
+    if(rng() % 2)
+      n = -n;
+  c.p.push_back(Vec3(100., 0., 0.));
+  c.n.push_back(Vec3(1., 0., 0.));
+  const Point_index index2(c.p);
+  const Neighbourhood_statistics random = neighbourhood_statistics(c.p, c.n, index2, 2, none);
+  EXPECT_NEAR(random.orientation_conflict_fraction, 0.5, 0.05);
+  EXPECT_NEAR(random.average_spacing, cgal, 1e-3 * cgal);
+  EXPECT_EQ(random.orientation_conflict_fraction, orientation_conflict_fraction(c.p, c.n, index2));
+}
 
 TEST(LocalFrame, SphereCurvaturesAndNormal)
 {

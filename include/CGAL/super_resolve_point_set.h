@@ -72,36 +72,6 @@ inline void check_settings(const Settings& s)
     throw Invalid_parameter("number_of_threads", "must be positive (or 0 for all available)");
 }
 
-/// The average spacing: per point, the quantity `CGAL::compute_average_spacing()` averages with 6
-/// neighbours (the distances to the point itself and its 6 nearest neighbours, averaged over 7), over the
-/// points whose own spacing is at most 4 times the median one. On clean data no point is left out and
-/// it is CGAL's value; far outliers, whose spacing is huge, do not inflate it.
-inline double average_spacing(const std::vector<Vec3>& points, const Point_index& index)
-{
-  std::vector<double> sp(points.size());
-  std::vector<std::pair<std::uint32_t, double>> nn;
-  for(std::size_t i = 0; i < points.size(); ++i)
-  {
-    index.knn_query(points[i], 7, nn); // the point itself and 6 neighbours, averaged over 7 as CGAL does
-    double sum = 0;
-    for(const auto& d : nn)
-      sum += std::sqrt(d.second);
-    sp[i] = nn.empty() ? 0. : sum / double(nn.size());
-  }
-  std::vector<double> sorted = sp;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double cap = 4. * sorted[sorted.size() / 2];
-  double sum = 0;
-  std::size_t count = 0;
-  for(double x : sp)
-    if(x <= cap)
-    {
-      sum += x;
-      ++count;
-    }
-  return count ? sum / double(count) : 0.;
-}
-
 /// Refuses point sets that span less than a surface: too few, identical or collinear points.
 inline void check_spread(const std::vector<Vec3>& points)
 {
@@ -123,31 +93,78 @@ inline void check_spread(const std::vector<Vec3>& points)
     throw Invalid_input("all points are collinear: there is no surface to fit");
 }
 
-/// The fraction of pairs (a point, one of its 6 nearest neighbours lying near its tangent plane) whose
-/// normals point to opposite sides: n_i . n_j < -0.5. Oriented normals give 0 away from sheets closer
-/// than the spacing; normals with random signs give about 0.5.
-inline double orientation_conflict_fraction(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
-                                            const Point_index& index)
+/// What one pass over the 6 nearest neighbours of every point measures.
+struct Neighbourhood_statistics
 {
-  std::vector<std::pair<std::uint32_t, double>> nn;
-  std::size_t pairs = 0, conflicts = 0;
-  for(std::size_t i = 0; i < points.size(); ++i)
-  {
-    index.knn_query(points[i], 7, nn);
-    for(const auto& d : nn)
+  /// per point, the quantity `CGAL::compute_average_spacing()` averages with 6 neighbours (the distances
+  /// to the point itself and its 6 nearest neighbours, averaged over 7), averaged over the points whose
+  /// own spacing is at most 4 times the median one. On clean data no point is left out and it is CGAL's
+  /// value; far outliers, whose spacing is huge, do not inflate it.
+  double average_spacing = 0;
+  /// the fraction of pairs (a point, one of its 6 nearest neighbours lying near its tangent plane) whose
+  /// normals point to opposite sides: n_i . n_j < -0.5. Oriented normals give 0 away from sheets closer
+  /// than the spacing; normals with random signs give about 0.5.
+  double orientation_conflict_fraction = 0;
+};
+
+/// Both statistics in one pass, on `threads` threads (the result does not depend on it). Polls
+/// `progress` for cancellation (and reports to it: give it a stage of zero width to keep the
+/// caller's progress where it is).
+inline Neighbourhood_statistics neighbourhood_statistics(const std::vector<Vec3>& points,
+                                                         const std::vector<Vec3>& normals, const Point_index& index,
+                                                         int threads, Progress& progress)
+{
+  const std::size_t n = points.size();
+  std::vector<double> sp(n, 0.);
+  std::vector<std::uint8_t> pairs(n, 0), conflicts(n, 0);
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> nn(static_cast<std::size_t>(std::max(threads, 1)));
+  parallel_for(n, std::max(threads, 1), progress, [&](std::size_t i, int t) {
+    index.knn_query(points[i], 7, nn[t]); // the point itself and 6 neighbours, averaged over 7 as CGAL does
+    double sum = 0;
+    for(const auto& d : nn[t])
     {
+      sum += std::sqrt(d.second);
       const std::uint32_t j = d.first;
       if(j == i)
         continue;
       const Vec3 e = points[j] - points[i];
       if(std::abs(normals[i].dot(e)) > 0.5 * e.norm())
         continue; // across the surface rather than along it
-      ++pairs;
+      ++pairs[i];
       if(normals[i].dot(normals[j]) < -0.5)
-        ++conflicts;
+        ++conflicts[i];
     }
+    sp[i] = nn[t].empty() ? 0. : sum / double(nn[t].size());
+  });
+  Neighbourhood_statistics st;
+  if(n == 0 || progress.cancelled())
+    return st;
+  std::vector<double> sorted = sp;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double cap = 4. * sorted[sorted.size() / 2];
+  double sum = 0;
+  std::size_t count = 0, pair_count = 0, conflict_count = 0;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    if(sp[i] <= cap)
+    {
+      sum += sp[i];
+      ++count;
+    }
+    pair_count += pairs[i];
+    conflict_count += conflicts[i];
   }
-  return pairs ? double(conflicts) / double(pairs) : 0.;
+  st.average_spacing = count ? sum / double(count) : 0.;
+  st.orientation_conflict_fraction = pair_count ? double(conflict_count) / double(pair_count) : 0.;
+  return st;
+}
+
+/// `Neighbourhood_statistics::orientation_conflict_fraction` alone.
+inline double orientation_conflict_fraction(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                            const Point_index& index, int threads = 1)
+{
+  Progress none(nullptr);
+  return neighbourhood_statistics(points, normals, index, threads, none).orientation_conflict_fraction;
 }
 
 /// The pipeline on one scan of clean points (finite, unit normals), in internal types.
@@ -168,11 +185,15 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
 
   // parameters from the data
   Point_index index(points);
-  const double spacing = average_spacing(points, index);
+  progress.begin_stage(0., 0.); // cancellable, and the progress stays at 0
+  const Neighbourhood_statistics stats = neighbourhood_statistics(points, normals, index, threads, progress);
+  if(progress.cancelled())
+    return false;
+  const double spacing = stats.average_spacing;
   if(!(spacing > 0) || !std::isfinite(spacing))
     throw Invalid_input("the average spacing of the points is zero");
   report.average_spacing = spacing;
-  report.orientation_conflict_fraction = orientation_conflict_fraction(points, normals, index);
+  report.orientation_conflict_fraction = stats.orientation_conflict_fraction;
   if(report.orientation_conflict_fraction > maximum_orientation_conflict_fraction)
     throw Invalid_input("the normals are not consistently oriented: " +
                         std::to_string(static_cast<int>(std::lround(100 * report.orientation_conflict_fraction))) +

@@ -20,7 +20,7 @@ double orientation_conflict_fraction(const Oriented_points& points)
   if(p.size() < 8)
     return 0.;
   const PSRI::Point_index index(p);
-  return PSRI::orientation_conflict_fraction(p, n, index);
+  return PSRI::orientation_conflict_fraction(p, n, index, PSRI::available_threads());
 }
 
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o, Report* report)
