@@ -5,6 +5,9 @@
 #include "psr/qsr.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <sys/wait.h>
+#include <sys/resource.h>
 
 #include <cmath>
 #include <cstdio>
@@ -184,6 +187,62 @@ TEST(PeakMemory, QsrEstimateBoundsItsPeak)
     EXPECT_GT(report.estimated_memory_bytes, peak);
     EXPECT_LT(report.estimated_memory_bytes, 3. * peak);
   }
+}
+
+// The guard's first check cannot know m_sr yet: it takes the smallest grid (m_lr), and checks again
+// with m_sr once the similar patches have set it. Under an address-space limit between the estimate for
+// the grid the run chooses and the one for the largest grid (3 m_lr), the run is done, not refused; under
+// a limit below its estimate it is refused with Insufficient_memory, and not killed.
+TEST(PeakMemory, GuardUsesTheGridTheRunChooses)
+{
+  auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
+  const psr::Oriented_points input = shape->sample(6000, 3);
+  psr::Qsr_options o;
+  o.threads = 1; // no per-thread malloc arenas in the address space
+  psr::Report chosen;
+  psr::super_resolve(input, o, &chosen);
+  ASSERT_LT(chosen.number_of_super_resolution_bins, 3 * chosen.number_of_low_resolution_bins);
+  psr::Qsr_options largest = o;
+  largest.sr_bins = 3 * chosen.number_of_low_resolution_bins;
+  psr::Report big;
+  psr::super_resolve(input, largest, &big);
+  std::printf("estimates: %.0f MB with m_sr %u, %.0f MB with m_sr %u\n", chosen.estimated_memory_bytes / 1e6,
+              chosen.number_of_super_resolution_bins, big.estimated_memory_bytes / 1e6,
+              big.number_of_super_resolution_bins);
+  ASSERT_GT(big.estimated_memory_bytes, 1.2 * chosen.estimated_memory_bytes);
+  // in a child process: exit 0 when done, 3 when refused for memory, 4 for anything else
+  auto run_under = [&](double extra_bytes) {
+    const pid_t pid = fork();
+    if(pid == 0)
+    {
+      std::ifstream statm("/proc/self/statm");
+      double pages = 0;
+      statm >> pages;
+      const double used = pages * double(sysconf(_SC_PAGESIZE));
+      struct rlimit rl;
+      rl.rlim_cur = rl.rlim_max = static_cast<rlim_t>(used + extra_bytes);
+      setrlimit(RLIMIT_AS, &rl);
+      int code = 4;
+      try
+      {
+        psr::Report r;
+        psr::super_resolve(input, o, &r);
+        code = 0;
+      }
+      catch(const CGAL::Point_set_super_resolution::Insufficient_memory&)
+      {
+        code = 3;
+      }
+      catch(...)
+      {}
+      _exit(code);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  EXPECT_EQ(run_under(0.5 * (chosen.estimated_memory_bytes + big.estimated_memory_bytes)), 0);
+  EXPECT_EQ(run_under(0.3 * chosen.estimated_memory_bytes), 3);
 }
 
 namespace {

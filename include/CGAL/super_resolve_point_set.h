@@ -217,8 +217,10 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     if(s.sr_side > 0 && s.sr_side < s.lr_side)
       s.lr_side = s.sr_side;
   }
+  // Refuse what cannot fit: here, before the large allocations, if even the smallest fine grid the
+  // run can choose (m_sr >= m_lr) would not fit; once m_sr is known (after the similar patches), with it.
+  double samples_per_patch = 0;
   {
-    // refuse what cannot fit, before the large allocations
     std::vector<std::uint32_t> nb;
     const std::size_t stride = std::max<std::size_t>(1, n / 200);
     double gathered = 0, cnt = 0;
@@ -230,20 +232,27 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       index.radius_query(points[i], probe.gather_radius(), nb);
       gathered += double(nb.size());
     }
-    const int sr_bound = s.sr_side > 0 ? s.sr_side : 3 * s.lr_side;
-    const double output_bound = s.output_count > 0
-                                    ? double(s.output_count)
-                                    : 1.3 * double(n) * double(sr_bound * sr_bound) / double(s.lr_side * s.lr_side);
-    const double need = estimated_peak_bytes(n, gathered / cnt, s.lr_side, sr_bound, s.max_similar,
-                                             static_cast<std::size_t>(output_bound));
+    samples_per_patch = gathered / cnt;
+  }
+  // the peak for fine grid side `sr`, and what of it is still to be allocated after the similar patches
+  auto output_bound = [&](int sr) {
+    return s.output_count > 0 ? double(s.output_count)
+                              : 1.3 * double(n) * double(sr * sr) / double(s.lr_side * s.lr_side);
+  };
+  auto check_memory = [&](int sr, bool after_similar_patches) {
+    const std::size_t out = static_cast<std::size_t>(output_bound(sr));
+    const double need = estimated_peak_bytes(n, samples_per_patch, s.lr_side, sr, s.max_similar, out);
+    const double held = after_similar_patches
+                            ? estimated_bytes_held_before_synthesis(n, samples_per_patch, s.lr_side, s.max_similar)
+                            : 0.;
     report.estimated_memory_bytes = need;
     const double have = available_bytes();
-    if(need > have)
-      throw Insufficient_memory("this run needs about " + gibibytes(need) + " and " + gibibytes(have) +
-                                " are available (" + std::to_string(n) + " points, " + std::to_string(sr_bound) +
-                                "^2 fine bins, " + std::to_string(static_cast<std::size_t>(output_bound)) +
-                                " output points)");
-  }
+    if(need - held > have)
+      throw Insufficient_memory("this run needs about " + gibibytes(need) + " and " + gibibytes(have + held) +
+                                " are available (" + std::to_string(n) + " points, " + std::to_string(sr) +
+                                "^2 fine bins, " + std::to_string(out) + " output points)");
+  };
+  check_memory(s.sr_side > 0 ? s.sr_side : s.lr_side, false);
   Patch_parameters pp;
   pp.radius = s.patch_radius;
   pp.lr_side = s.lr_side;
@@ -343,6 +352,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     s.sr_side = std::max(s.lr_side, std::min(3 * s.lr_side, s.sr_side));
   }
   report.number_of_super_resolution_bins = s.sr_side;
+  check_memory(s.sr_side, true);
   stage_done("similar patches");
 
   // stage 4: super-resolved patches
@@ -698,7 +708,9 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
    than 10 valid points, all identical or collinear, normals not consistently oriented, or no patch
    radius holding enough points.
    \throws CGAL::Point_set_super_resolution::Insufficient_memory if the run's estimated memory exceeds
-   what is available (the machine's available memory, or the process's address-space limit).
+   what is available (the machine's available memory, or the process's address-space limit): at the
+   start if even the smallest fine grid (`m_sr = m_lr`) would not fit, else once `m_sr` is known,
+   after the similar-patch search and before the fine grids and the output are allocated.
 */
 template <typename ConcurrencyTag, typename PointRange, typename OutputIterator,
           typename NamedParameters = parameters::Default_named_parameters>

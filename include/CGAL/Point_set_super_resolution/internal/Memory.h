@@ -25,14 +25,23 @@ namespace internal {
 
 /// Bytes the pipeline holds at its peak for `n` points, `samples_per_patch` measured points per patch,
 /// grid sides `lr` and `sr`, `max_similar` matches per patch and `output` points.
-inline double estimated_peak_bytes(std::size_t n, double samples_per_patch, int lr, int sr, std::size_t max_similar,
-                                   std::size_t output)
+/// The part of it held once the similar patches are found: patches, indices, matches.
+inline double estimated_bytes_held_before_synthesis(std::size_t n, double samples_per_patch, int lr,
+                                                    std::size_t max_similar)
 {
   const double N = double(n);
   const double patches = N * (samples_per_patch * 12. /* (u, v, h) floats */ + 2 * 12. /* build buffers */ +
                               128. /* frame */ + 5. * lr * lr /* descriptor */ + 32. /* offsets, kd-tree */);
-  const double index = N * (12 * 8. + 16.) /* descriptor kd-tree entries */ + N * 64. /* 3D kd-tree */;
+  const double index =
+      2. * N * (12 * 8. + 16.) /* descriptor kd-tree entries, both orientations */ + N * 64. /* 3D kd-tree */;
   const double matches = N * double(max_similar) * 48.;
+  return patches + index + matches;
+}
+
+inline double estimated_peak_bytes(std::size_t n, double samples_per_patch, int lr, int sr, std::size_t max_similar,
+                                   std::size_t output)
+{
+  const double N = double(n);
   const double fine = N * 5. * sr * sr;
   // about 3 candidates per output point; in the elimination each has about 11 neighbours within twice
   // Yuksel's radius, and each elimination pushes its neighbours' new weights on the heap
@@ -40,7 +49,7 @@ inline double estimated_peak_bytes(std::size_t n, double samples_per_patch, int 
                             (2 * 24. /* point, normal */ * 2.5 /* per patch with slack, then gathered */ +
                              32. /* kd-tree */ + 2 * 11 * 8. /* neighbour lists, blocks then gathered */ +
                              16. /* offsets, weights */ + 16. * 8.5 /* heap entries, stale ones included */);
-  return patches + index + matches + fine + candidates;
+  return estimated_bytes_held_before_synthesis(n, samples_per_patch, lr, max_similar) + fine + candidates;
 }
 
 /// Bytes this process can still allocate: the smaller of the available memory and what the address
