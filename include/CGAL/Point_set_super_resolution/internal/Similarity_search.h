@@ -298,10 +298,11 @@ public:
   std::size_t size() const { return m_tree->size() / 2; }
 
   /// How many descriptors a search that asks for `k` of them within a finite radius (or the k nearest)
-  /// walks at most: beyond it the result is approximate.
+  /// walks at most: beyond it the result is approximate. With a finite radius it is also the count past
+  /// which a range search gives up for the walk.
   static std::size_t walk_budget(std::size_t k, bool finite_radius)
   {
-    const std::size_t limit = 512 * k + 2048; // as the range search's
+    const std::size_t limit = 512 * k + 2048;
     return finite_radius ? limit : 8 * limit;
   }
 
@@ -359,7 +360,7 @@ public:
       // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
       // the projection; give up past a bound and walk incrementally instead
       std::vector<const Entry*> found;
-      const std::size_t limit = 512 * k + 2048;
+      const std::size_t limit = walk_budget(k, true);
       try
       {
         const double R = radius * std::sqrt(double(m_nb)) * (1. + 1e-9);
