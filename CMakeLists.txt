@@ -52,6 +52,12 @@ target_link_libraries(super_resolve_example PRIVATE Point_set_super_resolution)
 add_executable(generate_shape src/generate_shape.cpp)
 target_link_libraries(generate_shape PRIVATE psr_support)
 
+# before the tests, which register the benchmark's own checks when it is built
+if(PSR_BUILD_BENCHMARK)
+  add_executable(super_resolution_benchmark benchmark/super_resolution_benchmark.cpp)
+  target_link_libraries(super_resolution_benchmark PRIVATE psr_support)
+endif()
+
 if(PSR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
@@ -61,7 +67,3 @@ if(PSR_BUILD_FUZZERS)
   add_subdirectory(test/fuzz)
 endif()
 
-if(PSR_BUILD_BENCHMARK)
-  add_executable(super_resolution_benchmark benchmark/super_resolution_benchmark.cpp)
-  target_link_libraries(super_resolution_benchmark PRIVATE psr_support)
-endif()

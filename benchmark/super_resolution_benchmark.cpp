@@ -3,7 +3,7 @@
 //
 // super_resolution_benchmark: the evaluation protocol of doc/evaluation.md, printed as markdown tables.
 //
-//   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation]
+//   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
@@ -14,7 +14,7 @@
 #include "psr/evaluation.h"
 #include "psr/qsr.h"
 
-#include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+#include <CGAL/super_resolve_point_set.h>
 
 #include <cmath>
 
@@ -23,6 +23,7 @@
 #include <functional>
 #include <iostream>
 #include <sstream>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -270,12 +271,213 @@ void shapes_table(const Config& cfg)
   }
 }
 
+/// The error budget of one QSR run against the generator's truth: the RMS distance to the true surface
+/// of what each stage produces, on a subset of the patches.
+class Diagnosis : public CGAL::Point_set_super_resolution::internal::Stage_observer
+{
+public:
+  typedef CGAL::Point_set_super_resolution::internal::Settings Settings;
+  typedef CGAL::Point_set_super_resolution::internal::Patch_set Patch_set;
+  typedef CGAL::Point_set_super_resolution::internal::Point_index Point_index;
+  typedef CGAL::Point_set_super_resolution::internal::Match Match;
+  typedef CGAL::Point_set_super_resolution::internal::Super_resolved_surface Surface;
+
+  Diagnosis(const psr::Shape& shape, const psr::Oriented_points& truth, std::size_t patches_to_probe)
+      : m_shape(shape), m_probe(patches_to_probe)
+  {
+    for(const psr::Oriented_point& p : truth)
+      m_truth.push_back(p.p);
+    m_truth_index.reset(new Point_index(m_truth));
+  }
+
+  /// (name, RMS distance to the surface, count) in the order measured
+  std::vector<std::tuple<std::string, double, std::size_t>> lines;
+
+  void similar_patches(const Settings& s, const Patch_set& patches, const Point_index&,
+                       const std::vector<std::vector<Match>>& matches) override
+  {
+    namespace PSRI = CGAL::Point_set_super_resolution::internal;
+    m_radius = s.patch_radius;
+    m_stride = std::max<std::size_t>(1, patches.size() / m_probe);
+    std::vector<double> own, lifted_identity, lifted_registered, alone;
+    std::vector<PSRI::Weighted_sample> scratch;
+    PSRI::Height_field_workspace ws;
+    PSRI::Height_field field;
+    const std::vector<const Patch_set*> sets{&patches};
+    const PSRI::Grid_geometry grid = PSRI::sr_grid(s.patch_radius, s.sr_side);
+    // the distances to the surface of match m's samples lifted onto the patch of frame f
+    auto lift_in = [&](const PSRI::Local_frame& f, const Match& m, std::vector<double>& out) {
+      for(std::size_t k = patches.sample_offset[m.patch]; k < patches.sample_offset[m.patch + 1]; ++k)
+      {
+        const PSRI::Patch_point& p = patches.samples[k];
+        float u, v;
+        m.lift(p.u, p.v, u, v);
+        if(std::abs(u) > s.patch_radius || std::abs(v) > s.patch_radius)
+          continue;
+        out.push_back(m_shape.distance(PSRI::from_patch_coordinates(f, u, v, p.h + m.height_correction(u, v))));
+      }
+    };
+    // the distances to the surface of patch i's fine field from `ms`, at its central bins
+    auto fine_field_errors = [&](std::size_t i, std::vector<Match> ms, std::vector<double>& out) {
+      PSRI::synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), ms, {}, grid, s.robust, 0, 0, field, scratch, ws);
+      field_errors(patches.frames[i], field.grid, field.height.data(), field.valid.data(), out);
+    };
+    for(std::size_t i = 0; i < patches.size(); i += m_stride)
+    {
+      if(!patches.patch_valid[i])
+        continue;
+      const PSRI::Local_frame& f = patches.frames[i];
+      auto lift = [&](const Match& m, std::vector<double>& out) { lift_in(f, m, out); };
+      Match self;
+      self.patch = static_cast<std::uint32_t>(i);
+      lift(self, own);
+      for(const Match& m : matches[i])
+      {
+        Match identity;
+        identity.patch = m.patch;
+        identity.flipped = m.flipped;
+        lift(identity, lifted_identity);
+        lift(m, lifted_registered);
+      }
+      fine_field_errors(i, {}, alone);
+    }
+    add("own samples, through patch coordinates", own);
+    add("similar patches' samples lifted, frames only", lifted_identity);
+    add("similar patches' samples lifted, registered", lifted_registered);
+    add("fine field, patch alone (central bins)", alone);
+    {
+      // oracle: each similar patch registered onto the truth
+      std::vector<double> lifted, fine, floor;
+      const PSRI::Grid_geometry tg = PSRI::sr_grid(s.patch_radius, s.sr_side);
+      PSRI::Height_field truth;
+      for(std::size_t i = 0; i < patches.size(); i += m_stride)
+      {
+        if(!patches.patch_valid[i] || matches[i].empty())
+          continue;
+        const PSRI::Local_frame& f = patches.frames[i];
+        truth_field(f, s.patch_radius, tg, truth);
+        field_errors(f, truth.grid, truth.height.data(), truth.valid.data(), floor);
+        std::vector<Match> ms = matches[i];
+        for(Match& m : ms)
+        {
+          for(int r = 0; r < 3; ++r)
+            PSRI::refine_registration(patches, truth, false, patches.lr_grid.bin_width, m);
+          lift_in(f, m, lifted);
+        }
+        fine_field_errors(i, ms, fine);
+      }
+      add("the truth as a fine field (the floor of the next two)", floor);
+      add("lifted [registered onto the truth]", lifted);
+      add("fine field [registered onto the truth]", fine);
+    }
+  }
+
+  void super_resolved_patches(const Surface& surface) override
+  {
+    std::vector<double> e;
+    for(std::size_t i = 0; i < surface.patch_valid.size(); i += m_stride)
+      if(surface.patch_valid[i])
+        field_errors(surface.patches->frames[i], surface.grid, surface.heights.data() + i * surface.grid.size(),
+                     surface.bin_valid.data() + i * surface.grid.size(), e);
+    add("fine field, with similar patches (central bins)", e);
+  }
+
+  void candidates(const std::vector<psr::Vec3>& points) override
+  {
+    std::vector<double> e;
+    for(std::size_t i = 0; i < points.size(); i += std::max<std::size_t>(1, points.size() / 20000))
+      e.push_back(m_shape.distance(points[i]));
+    add("candidates, projected", e);
+  }
+
+  void add(const std::string& name, const std::vector<double>& e) { lines.emplace_back(name, psr::rms(e), e.size()); }
+
+private:
+  /// distances to the surface of the valid bins within half the patch radius of the centre
+  void field_errors(const CGAL::Point_set_super_resolution::internal::Local_frame& f,
+                    const CGAL::Point_set_super_resolution::internal::Grid_geometry& g, const float* h,
+                    const std::uint8_t* valid, std::vector<double>& out) const
+  {
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+      {
+        const double u = g.centre(a), v = g.centre(b);
+        if(!valid[a * g.side + b] || std::abs(u) > 0.5 * m_radius || std::abs(v) > 0.5 * m_radius)
+          continue;
+        out.push_back(m_shape.distance(
+            CGAL::Point_set_super_resolution::internal::from_patch_coordinates(f, u, v, h[a * g.side + b])));
+      }
+  }
+
+  /// the truth as a height field over patch i's grid `g` (the dense truth samples in its coordinates)
+  void truth_field(const CGAL::Point_set_super_resolution::internal::Local_frame& f, double radius,
+                   const CGAL::Point_set_super_resolution::internal::Grid_geometry& g,
+                   CGAL::Point_set_super_resolution::internal::Height_field& out) const
+  {
+    namespace PSRI = CGAL::Point_set_super_resolution::internal;
+    std::vector<std::uint32_t> nb;
+    m_truth_index->radius_query(f.origin, 1.6 * radius, nb);
+    std::vector<PSRI::Weighted_sample> ss;
+    for(std::uint32_t j : nb)
+    {
+      double u, v, h;
+      if(PSRI::to_patch_coordinates(f, m_truth[j], u, v, h))
+        ss.push_back(PSRI::Weighted_sample{float(u), float(v), float(h), 1.f});
+    }
+    PSRI::Height_field_workspace ws;
+    PSRI::estimate_height_field(ss, g, 0.5 * g.bin_width, 2. * g.bin_width, false, out, ws);
+  }
+
+  std::vector<psr::Vec3> m_truth;
+  std::unique_ptr<Point_index> m_truth_index;
+  const psr::Shape& m_shape;
+  std::size_t m_probe;
+  std::size_t m_stride = 1;
+  double m_radius = 0;
+};
+
+void diagnose(const Config& cfg)
+{
+  for(double noise : {0.0001, 0.001})
+  {
+    if(cfg.quick && noise > 0.0001)
+      break;
+    Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, noise, cfg.seed);
+    std::printf("\n## Error budget: %s, %zu input points, period %.1f spacings, noise %.2f%%, output 4x\n\n"
+                "RMS distance to the true surface of what each stage produces (input spacing %.3g)\n\n"
+                "| stage | RMS | / spacing | samples |\n|---|---|---|---|\n",
+                cfg.shape.c_str(), cfg.points, cfg.period_in_spacings, 100 * noise, c.spacing);
+    Diagnosis d(*c.shape, c.truth, 1500);
+    psr::Qsr_options o = cfg.qsr;
+    o.threads = cfg.threads;
+    o.output_size = 4 * c.input.size();
+    o.observer = &d;
+    std::vector<double> in;
+    for(const psr::Oriented_point& p : c.input)
+      in.push_back(c.shape->distance(p.p));
+    d.add("input points", in);
+    psr::Report report;
+    const psr::Oriented_points out = psr::super_resolve(c.input, o, &report);
+    std::vector<double> e;
+    for(const psr::Oriented_point& p : out)
+      e.push_back(c.shape->distance(p.p));
+    d.add("output", e);
+    for(const auto& l : d.lines)
+      std::printf("| %s | %.3g | %.3f | %zu |\n", std::get<0>(l).c_str(), std::get<1>(l), std::get<1>(l) / c.spacing,
+                  std::get<2>(l));
+    std::printf("\nm_lr %d, m_sr %d, r %.3g, r_sim %.3g, mean similar patches %.1f\n",
+                report.number_of_low_resolution_bins, report.number_of_super_resolution_bins, report.patch_radius,
+                report.similarity_radius, report.mean_number_of_similar_patches);
+    std::fflush(stdout);
+  }
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
   Config cfg;
-  bool t1 = false, t2 = false, ts = false, ta = false;
+  bool t1 = false, t2 = false, ts = false, ta = false, td = false;
   for(int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -297,6 +499,8 @@ int main(int argc, char** argv)
       ts = true;
     else if(a == "--ablation")
       ta = true;
+    else if(a == "--diagnose")
+      td = true;
     else if(a == "--shape")
       cfg.shape = value();
     else if(a == "--mesh")
@@ -327,10 +531,12 @@ int main(int argc, char** argv)
   }
   if(cfg.quick)
     cfg.points = std::min<std::size_t>(cfg.points, 4000);
-  if(!t1 && !t2 && !ts && !ta)
+  if(!t1 && !t2 && !ts && !ta && !td)
     t1 = t2 = ts = ta = true;
   try
   {
+    if(td)
+      diagnose(cfg);
     if(ta)
       ablation(cfg);
     if(t1)

@@ -31,4 +31,11 @@ set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)
 add_test(NAME table2_quadric_beats_plane
          COMMAND bash -c "$<TARGET_FILE:super_resolution_benchmark> --quick --table2 | awk -F'|' '/^\\| [0-9]/ { n++; split($3, p, \" \"); split($4, q, \" \"); if (q[1] + 0 <= p[1] + 0) bad++ } END { print n \" radii, \" bad + 0 \" where plane+height found as many\"; exit !(n >= 5 && bad == 0) }'")
 set_tests_properties(table2_quadric_beats_plane PROPERTIES TIMEOUT 300)
+
+# The error budget in quick size: the patches' own samples, written in patch coordinates and back, are
+# as accurate as the input (within 5%), the truth as a fine field is more accurate than the patch
+# alone, and every stage down to the output is measured.
+add_test(NAME diagnose_budget
+         COMMAND bash -c "$<TARGET_FILE:super_resolution_benchmark> --quick --diagnose --shape sinusoid-plane | awk -F'|' '/^\\| input points/ { i = $3 } /^\\| own samples/ { o = $3 } /^\\| fine field, patch alone/ { a = $3 } /^\\| the truth as a fine field/ { t = $3 } /^\\| output/ { out = $3 } END { print \"input \" i \" own \" o \" alone \" a \" truth \" t \" output \" out; exit !(i > 0 && o < 1.05 * i && o > 0.95 * i && t > 0 && t < a && out > 0) }'")
+set_tests_properties(diagnose_budget PROPERTIES TIMEOUT 300)
 endif()

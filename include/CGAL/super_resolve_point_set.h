@@ -37,6 +37,23 @@ namespace CGAL {
 namespace Point_set_super_resolution {
 namespace internal {
 
+struct Settings;
+
+/// Sees the pipeline's intermediate results, for diagnostics against a ground truth (the benchmark's
+/// `--diagnose`). Each hook is called once, from one thread, after its stage; the default does nothing.
+struct Stage_observer
+{
+  virtual ~Stage_observer() = default;
+  /// after the similar-patch search; `s` holds the parameters the run resolved
+  virtual void similar_patches(const Settings& /*s*/, const Patch_set& /*patches*/, const Point_index& /*index*/,
+                               const std::vector<std::vector<Match>>& /*matches*/)
+  {}
+  /// after the super-resolved patches
+  virtual void super_resolved_patches(const Super_resolved_surface& /*surface*/) {}
+  /// after the projection of the candidates
+  virtual void candidates(const std::vector<Vec3>& /*points*/) {}
+};
+
 /// Everything the pipeline needs, with the defaults resolved where they do not depend on the data.
 struct Settings
 {
@@ -49,6 +66,7 @@ struct Settings
   bool robust = true;
   bool registration = true;
   int threads = 1;
+  Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
 };
 
 inline void check_settings(const Settings& s)
@@ -353,6 +371,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   }
   report.number_of_super_resolution_bins = s.sr_side;
   check_memory(s.sr_side, true);
+  if(s.observer)
+    s.observer->similar_patches(s, patches, index, matches);
   stage_done("similar patches");
 
   // stage 4: super-resolved patches
@@ -391,6 +411,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   if(progress.cancelled())
     return false;
   std::vector<std::vector<Match>>().swap(matches);
+  if(s.observer)
+    s.observer->super_resolved_patches(surface);
   stage_done("super-resolved patches");
 
   // stage 5: candidates projected onto the super-resolved surface
@@ -456,6 +478,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     std::vector<Vec3>().swap(cand_n[i]);
   }
   report.number_of_candidates = cp.size();
+  if(s.observer)
+    s.observer->candidates(cp);
   stage_done("projection");
 
   // stage 6: resampling

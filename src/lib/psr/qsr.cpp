@@ -45,6 +45,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.robust = o.robust;
   s.registration = o.registration;
   s.threads = o.threads;
+  s.observer = o.observer;
   Report local;
   Report& r = report ? *report : local;
   Oriented_points result;

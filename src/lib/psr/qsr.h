@@ -12,6 +12,14 @@
 
 #include <functional>
 
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
+struct Stage_observer;
+}
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+
 namespace psr {
 
 struct Qsr_options
@@ -26,6 +34,8 @@ struct Qsr_options
   bool registration = true;
   int threads = 0; ///< 0: all cores
   std::function<bool(double)> callback;
+  /// sees the intermediate results (the benchmark's --diagnose); does not change the result
+  CGAL::Point_set_super_resolution::internal::Stage_observer* observer = nullptr;
 };
 
 typedef CGAL::Point_set_super_resolution::Super_resolution_report Report;
