@@ -279,6 +279,82 @@ TEST(HeightField, WeightedMedianAndMean)
   EXPECT_GT(std::abs(mean.height[1 * 4 + 1] - 0.25f), 0.05f);
 }
 
+// The local linear estimator is exact on a plane whatever the spread of the samples, where the
+// weighted mean is biased by the slope times the offset of the samples' centroid; on sparse samples
+// of a sine (about one sample per bin, as in a patch) it is more accurate than the mean, robust or not.
+TEST(HeightField, LocalLinearIsExactOnAPlaneAndBeatsTheMeanOnASparseSine)
+{
+  Grid_geometry g;
+  g.side = 8;
+  g.bin_width = 0.25;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> U(-1.2f, 1.2f);
+  std::vector<Weighted_sample> plane, sine;
+  const double lambda = 1.;
+  for(int i = 0; i < 300; ++i)
+  {
+    const float u = U(rng), v = U(rng);
+    plane.push_back(Weighted_sample{u, v, static_cast<float>(0.3 * u - 0.2 * v + 0.05), 1.f});
+    if(i < 180) // about two samples per bin
+      sine.push_back(Weighted_sample{u, v, static_cast<float>(0.1 * std::sin(2 * pi * u / lambda)), 1.f});
+  }
+  Height_field_workspace ws;
+  for(bool robust : {false, true})
+  {
+    Height_field mean, linear;
+    estimate_height_field(plane, g, 0.5 * g.bin_width, g.bin_width, robust, mean, ws, 0);
+    estimate_height_field(plane, g, 0.5 * g.bin_width, g.bin_width, robust, linear, ws, 1);
+    double e_mean = 0, e_linear = 0;
+    int n = 0;
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+      {
+        const int k = a * g.side + b;
+        ASSERT_EQ(mean.valid[k], linear.valid[k]);
+        if(!linear.valid[k])
+          continue;
+        const double t = 0.3 * g.centre(a) - 0.2 * g.centre(b) + 0.05;
+        e_mean += std::pow(mean.height[k] - t, 2);
+        e_linear += std::pow(linear.height[k] - t, 2);
+        ++n;
+      }
+    EXPECT_EQ(n, g.size());
+    EXPECT_LT(std::sqrt(e_linear / n), 0.1 * std::sqrt(e_mean / n)) << "robust " << robust;
+    EXPECT_LT(std::sqrt(e_linear / n), 1e-3) << "robust " << robust;
+
+    estimate_height_field(sine, g, 0.5 * g.bin_width, g.bin_width, robust, mean, ws, 0);
+    estimate_height_field(sine, g, 0.5 * g.bin_width, g.bin_width, robust, linear, ws, 1);
+    double s_mean = 0, s_linear = 0;
+    n = 0;
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+      {
+        const int k = a * g.side + b;
+        if(!linear.valid[k])
+          continue;
+        const double t = 0.1 * std::sin(2 * pi * g.centre(a) / lambda);
+        s_mean += std::pow(mean.height[k] - t, 2);
+        s_linear += std::pow(linear.height[k] - t, 2);
+        ++n;
+      }
+    EXPECT_LT(std::sqrt(s_linear / n), 0.85 * std::sqrt(s_mean / n)) << "robust " << robust;
+  }
+  // samples on one line: the slopes across it are not determined, the ridge keeps the heights finite
+  std::vector<Weighted_sample> line;
+  for(int i = 0; i < 30; ++i)
+    line.push_back(Weighted_sample{-1.f + i / 15.f, 0.1f, 0.2f, 1.f});
+  Height_field f;
+  estimate_height_field(line, g, 0.5 * g.bin_width, g.bin_width, true, f, ws, 1);
+  int valid = 0;
+  for(int k = 0; k < g.size(); ++k)
+    if(f.valid[k])
+    {
+      ++valid;
+      EXPECT_NEAR(f.height[k], 0.2f, 1e-4);
+    }
+  EXPECT_GT(valid, 0);
+}
+
 // ---------------------------------------------------------------------------------------------------
 // Stage 2: descriptor of a sinusoid over a cylinder
 

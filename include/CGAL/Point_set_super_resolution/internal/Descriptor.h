@@ -28,6 +28,8 @@ struct Patch_parameters
   /// heights over the quadric (the paper's descriptor); false: over the tangent plane (the
   /// "plane+height" descriptor the paper compares with)
   bool quadric = true;
+  /// the heights' estimator: 1 local linear (the default), 0 the weighted mean or median of the paper
+  int estimator_order = 1;
 
   double lr_bin_width() const { return 2. * radius / lr_side; }
   /// tangential scale of the descriptor's Gaussian weights: the paper's neighbourhood "comparable with
@@ -113,7 +115,7 @@ struct Patch_builder
     }
     const Grid_geometry grid = parameters.lr_grid();
     estimate_height_field(ws.weighted, grid, parameters.lr_sigma(), parameters.lr_support(), parameters.robust, field,
-                          ws.hf);
+                          ws.hf, parameters.estimator_order);
     return 2 * field.number_of_valid_bins() >= grid.size();
   }
 };

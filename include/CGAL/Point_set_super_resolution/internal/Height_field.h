@@ -5,12 +5,15 @@
 // The same estimator builds the low-resolution descriptor (paper eq. 1, and its L1 version) and the
 // super-resolved patch (eq. 4 and 5): a Gaussian weight of the tangential distance to the bin centre,
 // times a per-sample weight (the similarity weight of the patch it comes from), and either the weighted
-// mean or the weighted median of the heights.
+// mean or the weighted median of the heights, or (the default in the pipeline) the value at the centre
+// of the weighted plane fitted to them, which the slope of the detail does not bias.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_HEIGHT_FIELD_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_HEIGHT_FIELD_H
 
 #include <CGAL/Point_set_super_resolution/internal/Geodesic_grid.h>
+
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <cmath>
@@ -135,48 +138,208 @@ inline double robust_location(std::vector<std::pair<float, float>>& values)
   return loc;
 }
 
+/// A sample relative to a bin centre, with its weight there.
+struct Local_sample
+{
+  float du, dv, h, w;
+};
+
 /// Scratch buffers reused across calls by one thread.
 struct Height_field_workspace
 {
+  std::vector<Local_sample> local;
+  std::vector<double> w;
   std::vector<std::uint32_t> count, offset;
   std::vector<std::pair<float, float>> entries;
   std::vector<double> sum_w, sum_wh, nearest;
   std::vector<std::pair<float, float>> bin_values;
 };
 
+/// Calls `f(bin, du, dv, t2)` for each bin of `grid` whose centre is within `cutoff` of the sample `s`,
+/// with the sample's offset (du, dv) from that centre and its square t2.
+template <typename F>
+void for_each_bin_within(const Grid_geometry& grid, double cutoff, const Weighted_sample& s, F&& f)
+{
+  const int m = grid.side;
+  const double cutoff2 = cutoff * cutoff;
+  const int reach = static_cast<int>(std::ceil(cutoff / grid.bin_width));
+  const int ci = static_cast<int>(std::lround(grid.index(s.u))), cj = static_cast<int>(std::lround(grid.index(s.v)));
+  for(int i = std::max(0, ci - reach); i <= std::min(m - 1, ci + reach); ++i)
+  {
+    const double du = s.u - grid.centre(i);
+    if(du * du > cutoff2)
+      continue;
+    for(int j = std::max(0, cj - reach); j <= std::min(m - 1, cj + reach); ++j)
+    {
+      const double dv = s.v - grid.centre(j);
+      const double t2 = du * du + dv * dv;
+      if(t2 <= cutoff2)
+        f(i * m + j, du, dv, t2);
+    }
+  }
+}
+
+/// The local linear estimator of the heights of `grid` (see estimate_height_field()): at each bin, the
+/// weighted least-squares plane `h = c + a du + b dv` of the samples around its centre, whose value at
+/// the centre is the height. Unlike the weighted mean, it is not biased by the slope of the detail
+/// times the offset of the samples' weighted centroid from the centre, which dominates on sparse,
+/// irregular samples. A small ridge on the slopes makes it fall back to the weighted mean where the
+/// samples do not span both directions. `robust` reweights by Huber's function (threshold 1.345 times
+/// the scaled weighted median absolute deviation of the heights), from their robust location.
+inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, const Grid_geometry& grid, double sigma,
+                                  double support, bool robust, Height_field& out, Height_field_workspace& ws)
+{
+  const int nb = grid.size();
+  const double cutoff = 3. * sigma, support2 = support * support;
+  const double inv2s2 = 1. / (2. * sigma * sigma);
+  ws.nearest.assign(nb, std::numeric_limits<double>::infinity());
+  ws.count.assign(nb + 1, 0);
+  auto for_each_bin = [&](const Weighted_sample& s, auto&& f) { for_each_bin_within(grid, cutoff, s, f); };
+  for(const Weighted_sample& s : samples)
+    for_each_bin(s, [&](int b, double, double, double t2) {
+      ++ws.count[b];
+      ws.nearest[b] = std::min(ws.nearest[b], t2);
+    });
+  ws.offset.assign(nb + 1, 0);
+  for(int b = 0; b < nb; ++b)
+    ws.offset[b + 1] = ws.offset[b] + ws.count[b];
+  ws.local.resize(ws.offset[nb]);
+  std::fill(ws.count.begin(), ws.count.end(), 0);
+  for(const Weighted_sample& s : samples)
+    for_each_bin(s, [&](int b, double du, double dv, double t2) {
+      ws.local[ws.offset[b] + ws.count[b]++] = Local_sample{static_cast<float>(du), static_cast<float>(dv), s.h,
+                                                            static_cast<float>(s.weight * std::exp(-t2 * inv2s2))};
+    });
+  const double ridge = 0.02 * sigma * sigma, min_spread = 0.05;
+  for(int b = 0; b < nb; ++b)
+  {
+    if(ws.nearest[b] > support2 || ws.count[b] == 0)
+      continue;
+    const Local_sample* e = ws.local.data() + ws.offset[b];
+    const std::size_t n = ws.count[b];
+    ws.w.resize(n);
+    for(std::size_t k = 0; k < n; ++k)
+      ws.w[k] = e[k].w;
+    // start: the robust location (or the mean) of the heights, flat
+    double c = 0, a = 0, bb = 0;
+    {
+      double s0 = 0, s00 = 0, sh = 0, mu = 0, mv = 0;
+      for(std::size_t k = 0; k < n; ++k)
+      {
+        s0 += e[k].w;
+        s00 += double(e[k].w) * e[k].w;
+        sh += e[k].w * e[k].h;
+        mu += e[k].w * e[k].du;
+        mv += e[k].w * e[k].dv;
+      }
+      mu /= s0;
+      mv /= s0;
+      double cuu = 0, cuv = 0, cvv = 0;
+      for(std::size_t k = 0; k < n; ++k)
+      {
+        cuu += e[k].w * (e[k].du - mu) * (e[k].du - mu);
+        cuv += e[k].w * (e[k].du - mu) * (e[k].dv - mv);
+        cvv += e[k].w * (e[k].dv - mv) * (e[k].dv - mv);
+      }
+      cuu /= s0;
+      cuv /= s0;
+      cvv /= s0;
+      const double lmin = 0.5 * (cuu + cvv) - std::sqrt(0.25 * (cuu - cvv) * (cuu - cvv) + cuv * cuv);
+      // the centre as seen from the samples: an extrapolation far outside their spread is not trusted
+      const double det = cuu * cvv - cuv * cuv;
+      const double mahalanobis2 = det > 0 ? (cvv * mu * mu - 2 * cuv * mu * mv + cuu * mv * mv) / det : 1e300;
+      const bool planar = s0 * s0 >= 3. * s00 && lmin >= min_spread * sigma * sigma && mahalanobis2 <= 4.;
+      if(robust)
+      {
+        ws.bin_values.resize(n);
+        for(std::size_t k = 0; k < n; ++k)
+          ws.bin_values[k] = std::make_pair(e[k].h, e[k].w);
+        c = robust_location(ws.bin_values);
+      }
+      else
+        c = sh / s0;
+      if(!planar)
+      {
+        out.valid[b] = 1;
+        out.height[b] = static_cast<float>(c);
+        continue;
+      }
+    }
+    // Huber's threshold from the heights' weighted median absolute deviation, fixed over the iterations
+    double delta = 0;
+    if(robust)
+    {
+      ws.bin_values.resize(n);
+      for(std::size_t k = 0; k < n; ++k)
+        ws.bin_values[k] = std::make_pair(static_cast<float>(std::abs(e[k].h - c)), e[k].w);
+      delta = 1.345 * 1.4826 * weighted_median(ws.bin_values);
+    }
+    const int iterations = robust ? 3 : 1;
+    for(int it = 0; it < iterations; ++it)
+    {
+      if(robust)
+      {
+        // Huber weights from the current residuals
+        for(std::size_t k = 0; k < n; ++k)
+        {
+          const double r = std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv));
+          ws.w[k] = e[k].w * (delta > 0 && r > delta ? delta / r : 1.);
+        }
+      }
+      double s0 = 0, su = 0, sv = 0, suu = 0, suv = 0, svv = 0, sh = 0, suh = 0, svh = 0;
+      for(std::size_t k = 0; k < n; ++k)
+      {
+        const double w = ws.w[k], du = e[k].du, dv = e[k].dv, h = e[k].h;
+        s0 += w;
+        su += w * du;
+        sv += w * dv;
+        suu += w * du * du;
+        suv += w * du * dv;
+        svv += w * dv * dv;
+        sh += w * h;
+        suh += w * du * h;
+        svh += w * dv * h;
+      }
+      if(!(s0 > 0))
+        break;
+      Eigen::Matrix3d A;
+      A << s0, su, sv, su, suu + ridge * s0, suv, sv, suv, svv + ridge * s0;
+      const Eigen::Vector3d x = A.ldlt().solve(Eigen::Vector3d(sh, suh, svh));
+      if(!x.allFinite())
+        break;
+      c = x[0];
+      a = x[1];
+      bb = x[2];
+    }
+    out.valid[b] = 1;
+    out.height[b] = static_cast<float>(c);
+  }
+}
+
 /// Estimates the heights of the bins of `grid` from `samples`. The tangential weight of a sample at
 /// distance `t` from a bin centre is `exp(-t^2 / (2 sigma^2))` (cut at 3 sigma); a bin is valid when a
 /// sample lies within `support` of its centre. `robust` selects robust_location() (the weighted median
-/// refined by Huber steps) instead of the weighted mean (L2).
+/// refined by Huber steps) instead of the weighted mean (L2). `order` 1 fits a weighted plane at each
+/// bin instead (estimate_local_linear()), 0 takes the location of the heights (the paper's eq. 1, 4, 5).
 inline void estimate_height_field(const std::vector<Weighted_sample>& samples, const Grid_geometry& grid, double sigma,
-                                  double support, bool robust, Height_field& out, Height_field_workspace& ws)
+                                  double support, bool robust, Height_field& out, Height_field_workspace& ws,
+                                  int order = 0)
 {
-  const int m = grid.side, nb = grid.size();
+  const int nb = grid.size();
   out.grid = grid;
   out.height.assign(nb, 0.f);
   out.valid.assign(nb, 0);
-  const double cutoff = 3. * sigma;
-  const double cutoff2 = cutoff * cutoff, support2 = support * support;
+  const double cutoff = 3. * sigma, support2 = support * support;
   const double inv2s2 = 1. / (2. * sigma * sigma);
-  const int reach = static_cast<int>(std::ceil(cutoff / grid.bin_width));
   ws.nearest.assign(nb, std::numeric_limits<double>::infinity());
   auto for_each_bin = [&](const Weighted_sample& s, auto&& f) {
-    const double fi = grid.index(s.u), fj = grid.index(s.v);
-    const int ci = static_cast<int>(std::lround(fi)), cj = static_cast<int>(std::lround(fj));
-    for(int i = std::max(0, ci - reach); i <= std::min(m - 1, ci + reach); ++i)
-    {
-      const double du = s.u - grid.centre(i);
-      if(du * du > cutoff2)
-        continue;
-      for(int j = std::max(0, cj - reach); j <= std::min(m - 1, cj + reach); ++j)
-      {
-        const double dv = s.v - grid.centre(j);
-        const double t2 = du * du + dv * dv;
-        if(t2 <= cutoff2)
-          f(i * m + j, t2);
-      }
-    }
+    for_each_bin_within(grid, cutoff, s, [&](int b, double, double, double t2) { f(b, t2); });
   };
+  if(order > 0)
+  {
+    estimate_local_linear(samples, grid, sigma, support, robust, out, ws);
+    return;
+  }
   if(!robust)
   {
     ws.sum_w.assign(nb, 0.);

@@ -156,7 +156,7 @@ inline void synthesize_patch(const std::vector<const Patch_set*>& sources, std::
     lift_samples(*sources[query_set], self, scratch);
     for(std::size_t k = 0; k < matches.size(); ++k)
       lift_samples(*sources[match_sets.empty() ? query_set : match_sets[k]], matches[k], scratch);
-    estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws);
+    estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1); // local linear
   };
   build();
   if(matches.empty())
