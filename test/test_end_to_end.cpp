@@ -63,7 +63,7 @@ TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
   EXPECT_LT(o.qsr.accuracy, o.local_fit.accuracy);
 }
 
-// From 2 spacings per period (the sampling limit; QSR 0.00414 against 0.00422 for the local fit, the
+// From 2 spacings per period (the sampling limit; QSR 0.00415 against 0.00422 for the local fit, the
 // narrowest margin) to 6.
 INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 3., 4., 5., 6.));
 
@@ -74,6 +74,21 @@ TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
   const Outcome with = evaluate("knurled-torus", 6000, 4.);
   const Outcome without = evaluate("knurled-torus", 6000, 4., alone);
   EXPECT_LT(with.qsr.accuracy, without.qsr.accuracy);
+}
+
+// The comparison above gives the patch alone its own default grid (m_sr = m_lr, since it has no
+// similarity weights). At the same fine grid the patch alone is the more accurate today: the similar
+// patches the descriptors find are not aligned with the query's detail (doc/results.md, "Error
+// budget"). Enabled once similar patches beat the patch alone on equal terms.
+TEST(EndToEnd, DISABLED_SimilarPatchesImproveOnThePatchAloneAtTheSameGrid)
+{
+  psr::Qsr_options with;
+  const Outcome w = evaluate("knurled-torus", 6000, 4., with);
+  psr::Qsr_options alone;
+  alone.max_similar = 0;
+  alone.sr_bins = 13; // the grid the default run chooses on this shape
+  const Outcome a = evaluate("knurled-torus", 6000, 4., alone);
+  EXPECT_LT(w.qsr.accuracy, a.qsr.accuracy);
 }
 
 TEST(EndToEnd, SmoothShapeIsNotDegraded)
