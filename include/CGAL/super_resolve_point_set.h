@@ -686,8 +686,9 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                          the super-resolution bins}
      \cgalParamNEnd
      \cgalParamNBegin{robust}
-       \cgalParamDescription{L1 fits (IRLS quadrics, weighted-median heights, robust projection) as in the
-                             paper; `false` uses least squares throughout}
+       \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS, heights by local planes
+                             reweighted with Huber's function from the weighted median, robust
+                             projection; `false` uses least squares throughout}
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd
