@@ -185,7 +185,7 @@ void for_each_bin_within(const Grid_geometry& grid, double cutoff, const Weighte
 /// times the offset of the samples' weighted centroid from the centre, which dominates on sparse,
 /// irregular samples. A small ridge on the slopes makes it fall back to the weighted mean where the
 /// samples do not span both directions. `robust` reweights by Huber's function (threshold 1.345 times
-/// the scaled weighted median absolute deviation of the heights), from their robust location.
+/// the scaled weighted median absolute residual), from the robust location of the heights.
 inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, const Grid_geometry& grid, double sigma,
                                   double support, bool robust, Height_field& out, Height_field_workspace& ws)
 {
@@ -265,21 +265,17 @@ inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, c
         continue;
       }
     }
-    // Huber's threshold from the heights' weighted median absolute deviation, fixed over the iterations
-    double delta = 0;
-    if(robust)
-    {
-      ws.bin_values.resize(n);
-      for(std::size_t k = 0; k < n; ++k)
-        ws.bin_values[k] = std::make_pair(static_cast<float>(std::abs(e[k].h - c)), e[k].w);
-      delta = 1.345 * 1.4826 * weighted_median(ws.bin_values);
-    }
-    const int iterations = robust ? 3 : 1;
+    const int iterations = robust ? 4 : 1;
     for(int it = 0; it < iterations; ++it)
     {
       if(robust)
       {
-        // Huber weights from the current residuals
+        // Huber weights from the current residuals, the threshold from their weighted MAD
+        ws.bin_values.resize(n);
+        for(std::size_t k = 0; k < n; ++k)
+          ws.bin_values[k] =
+              std::make_pair(static_cast<float>(std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv))), e[k].w);
+        const double delta = 1.345 * 1.4826 * weighted_median(ws.bin_values);
         for(std::size_t k = 0; k < n; ++k)
         {
           const double r = std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv));
