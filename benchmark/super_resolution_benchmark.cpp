@@ -112,6 +112,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
     o.output_size = output_size;
     if(method == "QSR (patch alone)")
       o.max_similar = 0;
+    else if(method == "QSR (local linear merge)")
+      o.kernel_heights = false;
     else if(method == "QSR (no registration)")
       o.registration = false;
     else if(method == "QSR (least squares)")
@@ -250,8 +252,10 @@ void ablation(const Config& cfg)
   std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n\n",
               cfg.shape.c_str(), cfg.points, cfg.period_in_spacings);
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
-  print_rows(compare(c, {"QSR", "QSR (patch alone)", "QSR (no registration)", "QSR (least squares)", "local fit"}, cfg,
-                     4 * c.input.size()),
+  print_rows(compare(c,
+                     {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
+                      "QSR (least squares)", "local fit"},
+                     cfg, 4 * c.input.size()),
              c.diagonal);
 }
 
@@ -319,7 +323,8 @@ public:
     };
     // the distances to the surface of patch i's fine field from `ms`, at its central bins
     auto fine_field_errors = [&](std::size_t i, std::vector<Match> ms, std::vector<double>& out) {
-      PSRI::synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), ms, {}, grid, s.robust, 0, 0, field, scratch, ws);
+      PSRI::synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), ms, {}, grid, s.robust, 0, 0, field, scratch, ws,
+                             s.kernel);
       field_errors(patches.frames[i], field.grid, field.height.data(), field.valid.data(), out);
     };
     for(std::size_t i = 0; i < patches.size(); i += m_stride)
@@ -465,9 +470,10 @@ void diagnose(const Config& cfg)
     for(const auto& l : d.lines)
       std::printf("| %s | %.3g | %.3f | %zu |\n", std::get<0>(l).c_str(), std::get<1>(l), std::get<1>(l) / c.spacing,
                   std::get<2>(l));
-    std::printf("\nm_lr %d, m_sr %d, r %.3g, r_sim %.3g, mean similar patches %.1f\n",
+    std::printf("\nm_lr %d, m_sr %d, r %.3g, r_sim %.3g, mean similar patches %.1f, patches using them %zu of %zu\n",
                 report.number_of_low_resolution_bins, report.number_of_super_resolution_bins, report.patch_radius,
-                report.similarity_radius, report.mean_number_of_similar_patches);
+                report.similarity_radius, report.mean_number_of_similar_patches,
+                report.number_of_patches_using_similar_patches, report.number_of_patches);
     std::fflush(stdout);
   }
 }

@@ -126,13 +126,18 @@ int main(int argc, char** argv)
                   << report.number_of_approximate_searches << " of " << report.number_of_patches
                   << " patches, which keep the best found (their descriptors are much alike: is the texture finer "
                      "than the sampling?)\n";
+      if(report.number_of_input_points_kept)
+        std::cout << "warning: no super-resolved patch covers the cells of " << report.number_of_input_points_kept
+                  << " input points, which are kept as they are\n";
       if(report.number_of_dropped_points)
         std::cout << "warning: ignored " << report.number_of_dropped_points
                   << " points with non-finite coordinates or zero normals\n";
       std::cout << "patches: " << report.number_of_patches
                 << ", similar patches per patch: " << report.mean_number_of_similar_patches
                 << " (weight sum K = " << report.mean_similarity_weight_sum
-                << "), candidates: " << report.number_of_candidates << ", resampled by " << report.resampling_method
+                << "), patches improved by them: " << report.number_of_patches_using_similar_patches
+                << ", kernel length " << report.kernel_length << " nugget " << report.kernel_nugget
+                << ", candidates: " << report.number_of_candidates << ", resampled by " << report.resampling_method
                 << "\n";
       std::cout << "stages:";
       for(const auto& st : report.stage_seconds)

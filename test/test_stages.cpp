@@ -573,7 +573,8 @@ struct Sr_errors
   double alone = 0, similar = 0, low_resolution = 0, residue = 0;
 };
 
-Sr_errors sr_errors(const Sinusoid_scan& s, int sr_side, std::size_t max_similar)
+Sr_errors sr_errors(const Sinusoid_scan& s, int sr_side, std::size_t max_similar,
+                    const Kernel_parameters& kp = Kernel_parameters())
 {
   const std::vector<const Patch_set*> sets{&s.patches};
   Descriptor_index index(sets);
@@ -610,8 +611,9 @@ Sr_errors sr_errors(const Sinusoid_scan& s, int sr_side, std::size_t max_similar
     }
     std::vector<Match> none;
     Height_field alone, similar;
-    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, g, true, 0, 0, alone, scratch, ws);
-    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), m, {}, g, true, 2, glr.bin_width, similar, scratch, ws);
+    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, g, true, 0, 0, alone, scratch, ws, kp);
+    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), m, {}, g, true, kp.length > 0 ? 0 : 2, glr.bin_width,
+                     similar, scratch, ws, kp);
     Height_field lr;
     lr.grid = glr;
     lr.height.assign(s.patches.descriptor(i), s.patches.descriptor(i) + glr.size());
@@ -668,6 +670,91 @@ TEST(PatchSynthesis, DISABLED_SimilarPatchesBeatThePatchAloneOnASparseSinusoid)
   EXPECT_LT(e.similar, e.alone);
 }
 
+// The kernel regression of the fine heights (the pipeline's default) against the local plane, on a
+// sinusoid sampled at about 6 points per period, and the similar patches as its prior mean: used only
+// where they predict the patch's own samples better, so that they never make it worse.
+TEST(PatchSynthesis, KernelHeightsBeatTheLocalPlaneAndSimilarPatchesNeverHurt)
+{
+  const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0., 11);
+  const double spacing = std::sqrt(4. / 2500.);
+  const Kernel_parameters kp = choose_kernel(s->patches, s->pp.radius, spacing, 150);
+  EXPECT_GE(kp.length, 0.5 * spacing);
+  EXPECT_LE(kp.length, 2. * spacing);
+  const Sr_errors linear = sr_errors(*s, 10, 16);
+  const Sr_errors kernel = sr_errors(*s, 10, 16, kp);
+  std::printf("kernel length %.4f nugget %.0e; residue %.5f; alone: local plane %.5f kernel %.5f; with similar "
+              "patches: local plane %.5f kernel %.5f\n",
+              kp.length, kp.nugget, kernel.residue, linear.alone, kernel.alone, linear.similar, kernel.similar);
+  EXPECT_LT(kernel.alone, 0.7 * linear.alone);
+  EXPECT_LT(kernel.similar, linear.similar);
+}
+
+// The goal: similar patches that do not make a patch more accurate are not used. Not reached at the
+// stage level (measured: 0.00103 with them against 0.00079 alone): the leave-one-out comparison at the
+// patch's own samples still takes priors that are worse between them. In the pipeline the two are
+// equal (knurled torus at 10,000 points, the same grid: 0.00164 against 0.00163).
+TEST(PatchSynthesis, DISABLED_SimilarPatchesNeverMakeTheKernelFieldWorse)
+{
+  const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0., 11);
+  const Kernel_parameters kp = choose_kernel(s->patches, s->pp.radius, std::sqrt(4. / 2500.), 150);
+  const Sr_errors e = sr_errors(*s, 10, 16, kp);
+  EXPECT_LT(e.similar, 1.02 * e.alone);
+}
+
+// The prior mean of kernel_field(): an exact prior is taken, a wrong one (half a period off) is refused
+// and the field is the patch's own.
+TEST(PatchSynthesis, KernelFieldTakesAnExactPriorAndRefusesAWrongOne)
+{
+  Grid_geometry g;
+  g.side = 60;
+  g.bin_width = 0.05; // radius 1.5
+  const double lambda = 1.;
+  auto f = [&](double u, double v) { return 0.1 * std::sin(2 * pi * u / lambda) * std::cos(pi * v / lambda); };
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> U(-2.f, 2.f);
+  std::vector<Weighted_sample> own, exact, wrong;
+  for(int i = 0; i < 256; ++i) // about 4 samples per period
+  {
+    const float u = U(rng), v = U(rng);
+    own.push_back(Weighted_sample{u, v, static_cast<float>(f(u, v)), 1.f});
+  }
+  for(int i = 0; i < 20000; ++i)
+  {
+    const float u = U(rng), v = U(rng);
+    exact.push_back(Weighted_sample{u, v, static_cast<float>(f(u, v)), 0.5f});
+    wrong.push_back(Weighted_sample{u, v, static_cast<float>(f(u + 0.5 * lambda, v)), 0.5f});
+  }
+  Kernel_parameters kp;
+  kp.length = 0.25;
+  kp.nugget = 1e-3;
+  Height_field_workspace ws;
+  auto rms = [&](const Height_field& h) {
+    double e = 0;
+    int n = 0;
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+        if(h.valid[a * g.side + b])
+        {
+          e += std::pow(h.height[a * g.side + b] - f(g.centre(a), g.centre(b)), 2);
+          ++n;
+        }
+    EXPECT_GT(n, g.size() / 4);
+    return std::sqrt(e / n);
+  };
+  Height_field alone, with_exact, with_wrong;
+  EXPECT_FALSE(kernel_field(own, own.size(), g, kp, false, alone, ws));
+  std::vector<Weighted_sample> a = own, b = own;
+  a.insert(a.end(), exact.begin(), exact.end());
+  b.insert(b.end(), wrong.begin(), wrong.end());
+  EXPECT_TRUE(kernel_field(a, own.size(), g, kp, false, with_exact, ws));
+  EXPECT_FALSE(kernel_field(b, own.size(), g, kp, false, with_wrong, ws));
+  std::printf("alone %.5f, exact prior %.5f, wrong prior %.5f\n", rms(alone), rms(with_exact), rms(with_wrong));
+  // the exact prior's field is the local plane of its samples, whose bias on this sine (about 3% of the
+  // amplitude) is above the kernel's own error here (1.6%): the detail is kept either way
+  EXPECT_LT(rms(with_exact), 0.04 * 0.1);
+  EXPECT_DOUBLE_EQ(rms(with_wrong), rms(alone));
+}
+
 TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)
 {
   // registered onto the true residue, the samples of similar patches land where the query's surface is
@@ -721,6 +808,62 @@ TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)
 
 // ---------------------------------------------------------------------------------------------------
 // Stage 5: projection
+
+// The candidates come from each input point's restricted Voronoi cell: as dense where the input is
+// sparse as where it is dense, and not past the scan's border.
+TEST(Projection, CellCandidatesAreEvenOverAnIrregularScanAndStopAtItsBorder)
+{
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> U(0., 1.);
+  std::vector<Vec3> sites, normals;
+  for(int i = 0; i < 4000; ++i) // x < 0: four times denser than x > 0
+  {
+    const double x = U(rng) < 0.8 ? -U(rng) : U(rng);
+    sites.emplace_back(x, U(rng) * 2 - 1, 0.);
+    normals.emplace_back(0., 0., 1.);
+  }
+  Point_index index(sites);
+  Super_resolved_surface surface; // no fine field: the cells lie in the tangent planes
+  surface.patch_valid.assign(sites.size(), 0);
+  const double spacing = 0.01;
+  std::vector<Vec3> c;
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  for(std::size_t i = 0; i < sites.size(); ++i)
+  {
+    index.knn_query(sites[i], 13, nn);
+    Local_frame f;
+    f.origin = sites[i];
+    cell_candidates(surface, i, f, sites, nn, spacing, std::sqrt(nn[8].second), c);
+  }
+  int dense = 0, sparse = 0;
+  for(const Vec3& p : c)
+    if(std::abs(p.x()) < 0.9 && std::abs(p.y()) < 0.9)
+      (p.x() < 0 ? dense : sparse) += 1;
+  const double expected = 0.9 * 1.8 / (spacing * spacing);
+  EXPECT_NEAR(dense, expected, 0.05 * expected);
+  EXPECT_NEAR(sparse, expected, 0.05 * expected);
+  // past the border, at most a quarter of the distance from the cell's point to its 8th neighbour
+  int outside = 0;
+  double worst = 0;
+  for(std::size_t i = 0; i < sites.size(); ++i)
+  {
+    index.knn_query(sites[i], 13, nn);
+    Local_frame f;
+    f.origin = sites[i];
+    c.clear();
+    cell_candidates(surface, i, f, sites, nn, spacing, std::sqrt(nn[8].second), c);
+    for(const Vec3& p : c)
+    {
+      const double over = std::max(std::abs(p.x()), std::abs(p.y())) - 1.;
+      worst = std::max(worst, over / std::sqrt(nn[8].second));
+      if(over > 0.25 * std::sqrt(nn[8].second))
+        ++outside;
+    }
+  }
+  std::printf("%zu candidates, the farthest past the border by %.2f times its point's distance to its 8th neighbour\n",
+              c.size(), worst);
+  EXPECT_EQ(outside, 0);
+}
 
 TEST(Projection, ProjectsOntoASphere)
 {

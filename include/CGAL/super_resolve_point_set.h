@@ -65,6 +65,8 @@ struct Settings
   std::size_t output_count = 0; // 0: natural density
   bool robust = true;
   bool registration = true;
+  bool kernel_heights = true; // fine fields by kernel regression (else local linear, similar patches merged)
+  Kernel_parameters kernel;   // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
 };
@@ -371,6 +373,11 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   }
   report.number_of_super_resolution_bins = s.sr_side;
   check_memory(s.sr_side, true);
+  // the kernel of the fine heights, by leave-one-out over the patches' own samples
+  if(s.kernel_heights)
+    s.kernel = choose_kernel(patches, s.patch_radius, spacing, 150);
+  report.kernel_length = s.kernel.length;
+  report.kernel_nugget = s.kernel.length > 0 ? s.kernel.nugget : 0.;
   if(s.observer)
     s.observer->similar_patches(s, patches, index, matches);
   stage_done("similar patches");
@@ -395,18 +402,21 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     };
     std::vector<Ws> ws(threads);
     const std::vector<std::uint32_t> no_sets;
+    std::vector<std::uint8_t> used_similar(n, 0);
     parallel_for(n, threads, progress, [&](std::size_t i, int t) {
       if(!patches.patch_valid[i])
         return;
       Height_field& f = ws[t].field;
-      synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid, s.robust, 0,
-                       patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf);
+      used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid,
+                                         s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel);
       if(f.number_of_valid_bins() == 0)
         return;
       surface.patch_valid[i] = 1;
       std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
       std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
     });
+    report.number_of_patches_using_similar_patches =
+        static_cast<std::size_t>(std::count(used_similar.begin(), used_similar.end(), std::uint8_t(1)));
   }
   if(progress.cancelled())
     return false;
@@ -437,24 +447,37 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   const double d_sr = surface.grid.bin_width;
   const double natural = area / (d_sr * d_sr); // one point per fine bin
   const std::size_t target = s.output_count > 0 ? s.output_count : static_cast<std::size_t>(std::lround(natural));
-  // about three candidates per output point, spread over the patches
-  const double per_patch = 3. * double(target) / double(valid_patches);
-  const double emit_radius =
-      std::min(s.patch_radius, std::max(std::sqrt(2.) * d_sr, d_sr * std::sqrt(per_patch / CGAL_PI)));
+  // about three candidates per output point, as dense everywhere: a jittered grid over each input
+  // point's restricted Voronoi cell
+  const double candidate_spacing = std::sqrt(area / (3. * double(std::max<std::size_t>(target, 1))));
   std::vector<std::vector<Vec3>> cand_p(n), cand_n(n);
+  std::vector<std::uint8_t> kept_input(n, 0);
   {
     struct Ws
     {
       std::vector<Vec3> c;
+      std::vector<std::pair<std::uint32_t, double>> nn;
       Super_resolved_surface::Workspace pw;
     };
     std::vector<Ws> ws(threads);
     const double max_move = patches.lr_grid.bin_width;
     parallel_for(n, threads, progress, [&](std::size_t i, int t) {
-      if(!surface.patch_valid[i])
-        return;
       ws[t].c.clear();
-      patch_candidates(surface, i, emit_radius, ws[t].c);
+      index.knn_query(points[i], 13, ws[t].nn); // the point itself and 12 neighbours
+      Local_frame f = patches.frames[i];
+      if(!surface.patch_valid[i])
+      {
+        // no fine field: the tangent plane of its normal, projected onto its neighbours' patches
+        f = Local_frame();
+        f.origin = points[i];
+        f.n = normals[i].normalized();
+        f.t1 = f.n.unitOrthogonal();
+        f.t2 = f.n.cross(f.t1);
+      }
+      // a cell reaches the distance to the 8th nearest neighbour at most (its border is cut by
+      // cell_candidates())
+      const double reach = std::sqrt(ws[t].nn[std::min<std::size_t>(8, ws[t].nn.size() - 1)].second);
+      cell_candidates(surface, i, f, points, ws[t].nn, candidate_spacing, std::min(s.patch_radius, reach), ws[t].c);
       for(const Vec3& c : ws[t].c)
       {
         Vec3 p, nn;
@@ -465,10 +488,22 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
         cand_p[i].push_back(p);
         cand_n[i].push_back(nn);
       }
+      std::size_t close = 0; // neighbours within the patch radius: an isolated point is an outlier
+      for(const auto& nb : ws[t].nn)
+        close += nb.first != i && nb.second <= s.patch_radius * s.patch_radius;
+      if(cand_p[i].empty() && close >= 6)
+      {
+        // no patch serves this cell of a surface: the input point itself covers it
+        kept_input[i] = 1;
+        cand_p[i].push_back(points[i]);
+        cand_n[i].push_back(normals[i].normalized());
+      }
     });
   }
   if(progress.cancelled())
     return false;
+  report.number_of_input_points_kept =
+      static_cast<std::size_t>(std::count(kept_input.begin(), kept_input.end(), std::uint8_t(1)));
   std::vector<Vec3> cp, cn;
   for(std::size_t i = 0; i < n; ++i)
   {
@@ -604,9 +639,10 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
 
    Super-resolves a point set with oriented normals by exploiting its local self-similarities
    (QSR, \cgalCite{hamdi-cherif2018super}): each point's neighbourhood is described by a height field
-   over its local quadric, similar neighbourhoods are found all over the point set, their measurements
-   are aggregated into a finer height field around each point, and the resulting surface is resampled
-   into a denser point set with normals.
+   over its local quadric, similar neighbourhoods are found all over the point set, a finer height field
+   is fitted around each point (a kernel regression of its own measurements, over those of its similar
+   neighbourhoods where they predict its own better), and the resulting surface is resampled into a
+   denser point set with normals, from candidates spread evenly over each input point's Voronoi cell.
 
    The input is not modified; the output points are new points on the super-resolved surface.
    Normals of the input must be oriented (consistently over the surface); they orient the output.
@@ -686,9 +722,10 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                          the super-resolution bins}
      \cgalParamNEnd
      \cgalParamNBegin{robust}
-       \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS, heights by local planes
-                             reweighted with Huber's function from the weighted median, robust
-                             projection; `false` uses least squares throughout}
+       \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS, descriptor heights by
+                             local planes reweighted with Huber's function, fine heights (a kernel
+                             regression) with samples far off the fit down-weighted, robust projection;
+                             `false` uses least squares throughout}
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd

@@ -92,7 +92,17 @@ struct Super_resolution_report
   /// patches whose similar-patch search reached its budget and kept the best found so far: many when
   /// the descriptors are alike (a texture finer than the sampling, or noise above the detail)
   std::size_t number_of_approximate_searches = 0;
+  /// patches whose super-resolved heights use their similar patches' samples: those where the similar
+  /// patches' field, as prior mean, predicts the patch's own samples better than without it
+  /// (leave-one-out); the others keep their own
+  std::size_t number_of_patches_using_similar_patches = 0;
+  /// the kernel of the fine heights, chosen by leave-one-out (0: the local linear estimator)
+  double kernel_length = 0;
+  double kernel_nugget = 0;
   std::size_t number_of_candidates = 0;
+  /// input points kept as candidates because no super-resolved patch covers any point of their cell
+  /// (isolated points, with fewer than 6 others within the patch radius, are not: they are outliers)
+  std::size_t number_of_input_points_kept = 0;
   std::size_t number_of_output_points = 0;
   /// how the candidates were resampled: "CGAL::poisson_eliminate" (an exact count, CGAL 6.1 or later),
   /// "sample elimination to a count" or "sample elimination to a radius" (the package's own)

@@ -44,6 +44,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.output_count = o.output_size;
   s.robust = o.robust;
   s.registration = o.registration;
+  s.kernel_heights = o.kernel_heights;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

@@ -153,6 +153,7 @@ struct Height_field_workspace
   std::vector<std::pair<float, float>> entries;
   std::vector<double> sum_w, sum_wh, nearest;
   std::vector<std::pair<float, float>> bin_values;
+  Height_field prior; ///< the similar patches' own field (synthesize_patch())
 };
 
 /// Calls `f(bin, du, dv, t2)` for each bin of `grid` whose centre is within `cutoff` of the sample `s`,
@@ -177,6 +178,103 @@ void for_each_bin_within(const Grid_geometry& grid, double cutoff, const Weighte
         f(i * m + j, du, dv, t2);
     }
   }
+}
+
+/// The height at the centre of the weighted least-squares plane `h = c + a du + b dv` of the samples `e[0, n)`
+/// (offsets from the centre, weights): see estimate_local_linear(). Where the samples do not span the
+/// centre (too few effective samples, a thin spread, or a centre far outside it), their robust location
+/// (or mean) instead.
+inline double local_plane_height(const Local_sample* e, std::size_t n, double sigma, bool robust,
+                                 Height_field_workspace& ws)
+{
+  const double ridge = 0.02 * sigma * sigma, min_spread = 0.05;
+  ws.w.resize(n);
+  for(std::size_t k = 0; k < n; ++k)
+    ws.w[k] = e[k].w;
+  // start: the robust location (or the mean) of the heights, flat
+  double c = 0, a = 0, bb = 0;
+  {
+    double s0 = 0, s00 = 0, sh = 0, mu = 0, mv = 0;
+    for(std::size_t k = 0; k < n; ++k)
+    {
+      s0 += e[k].w;
+      s00 += double(e[k].w) * e[k].w;
+      sh += e[k].w * e[k].h;
+      mu += e[k].w * e[k].du;
+      mv += e[k].w * e[k].dv;
+    }
+    mu /= s0;
+    mv /= s0;
+    double cuu = 0, cuv = 0, cvv = 0;
+    for(std::size_t k = 0; k < n; ++k)
+    {
+      cuu += e[k].w * (e[k].du - mu) * (e[k].du - mu);
+      cuv += e[k].w * (e[k].du - mu) * (e[k].dv - mv);
+      cvv += e[k].w * (e[k].dv - mv) * (e[k].dv - mv);
+    }
+    cuu /= s0;
+    cuv /= s0;
+    cvv /= s0;
+    const double lmin = 0.5 * (cuu + cvv) - std::sqrt(0.25 * (cuu - cvv) * (cuu - cvv) + cuv * cuv);
+    // the centre as seen from the samples: an extrapolation far outside their spread is not trusted
+    const double det = cuu * cvv - cuv * cuv;
+    const double mahalanobis2 = det > 0 ? (cvv * mu * mu - 2 * cuv * mu * mv + cuu * mv * mv) / det : 1e300;
+    const bool planar = s0 * s0 >= 3. * s00 && lmin >= min_spread * sigma * sigma && mahalanobis2 <= 4.;
+    if(robust)
+    {
+      ws.bin_values.resize(n);
+      for(std::size_t k = 0; k < n; ++k)
+        ws.bin_values[k] = std::make_pair(e[k].h, e[k].w);
+      c = robust_location(ws.bin_values);
+    }
+    else
+      c = sh / s0;
+    if(!planar)
+      return c;
+  }
+  const int iterations = robust ? 4 : 1;
+  for(int it = 0; it < iterations; ++it)
+  {
+    if(robust)
+    {
+      // Huber weights from the current residuals, the threshold from their weighted MAD
+      ws.bin_values.resize(n);
+      for(std::size_t k = 0; k < n; ++k)
+        ws.bin_values[k] =
+            std::make_pair(static_cast<float>(std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv))), e[k].w);
+      const double delta = 1.345 * 1.4826 * weighted_median(ws.bin_values);
+      for(std::size_t k = 0; k < n; ++k)
+      {
+        const double r = std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv));
+        ws.w[k] = e[k].w * (delta > 0 && r > delta ? delta / r : 1.);
+      }
+    }
+    double s0 = 0, su = 0, sv = 0, suu = 0, suv = 0, svv = 0, sh = 0, suh = 0, svh = 0;
+    for(std::size_t k = 0; k < n; ++k)
+    {
+      const double w = ws.w[k], du = e[k].du, dv = e[k].dv, h = e[k].h;
+      s0 += w;
+      su += w * du;
+      sv += w * dv;
+      suu += w * du * du;
+      suv += w * du * dv;
+      svv += w * dv * dv;
+      sh += w * h;
+      suh += w * du * h;
+      svh += w * dv * h;
+    }
+    if(!(s0 > 0))
+      break;
+    Eigen::Matrix3d A;
+    A << s0, su, sv, su, suu + ridge * s0, suv, sv, suv, svv + ridge * s0;
+    const Eigen::Vector3d x = A.ldlt().solve(Eigen::Vector3d(sh, suh, svh));
+    if(!x.allFinite())
+      break;
+    c = x[0];
+    a = x[1];
+    bb = x[2];
+  }
+  return c;
 }
 
 /// The local linear estimator of the heights of `grid` (see estimate_height_field()): at each bin, the
@@ -210,106 +308,127 @@ inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, c
       ws.local[ws.offset[b] + ws.count[b]++] = Local_sample{static_cast<float>(du), static_cast<float>(dv), s.h,
                                                             static_cast<float>(s.weight * std::exp(-t2 * inv2s2))};
     });
-  const double ridge = 0.02 * sigma * sigma, min_spread = 0.05;
   for(int b = 0; b < nb; ++b)
   {
     if(ws.nearest[b] > support2 || ws.count[b] == 0)
       continue;
-    const Local_sample* e = ws.local.data() + ws.offset[b];
-    const std::size_t n = ws.count[b];
-    ws.w.resize(n);
-    for(std::size_t k = 0; k < n; ++k)
-      ws.w[k] = e[k].w;
-    // start: the robust location (or the mean) of the heights, flat
-    double c = 0, a = 0, bb = 0;
-    {
-      double s0 = 0, s00 = 0, sh = 0, mu = 0, mv = 0;
-      for(std::size_t k = 0; k < n; ++k)
-      {
-        s0 += e[k].w;
-        s00 += double(e[k].w) * e[k].w;
-        sh += e[k].w * e[k].h;
-        mu += e[k].w * e[k].du;
-        mv += e[k].w * e[k].dv;
-      }
-      mu /= s0;
-      mv /= s0;
-      double cuu = 0, cuv = 0, cvv = 0;
-      for(std::size_t k = 0; k < n; ++k)
-      {
-        cuu += e[k].w * (e[k].du - mu) * (e[k].du - mu);
-        cuv += e[k].w * (e[k].du - mu) * (e[k].dv - mv);
-        cvv += e[k].w * (e[k].dv - mv) * (e[k].dv - mv);
-      }
-      cuu /= s0;
-      cuv /= s0;
-      cvv /= s0;
-      const double lmin = 0.5 * (cuu + cvv) - std::sqrt(0.25 * (cuu - cvv) * (cuu - cvv) + cuv * cuv);
-      // the centre as seen from the samples: an extrapolation far outside their spread is not trusted
-      const double det = cuu * cvv - cuv * cuv;
-      const double mahalanobis2 = det > 0 ? (cvv * mu * mu - 2 * cuv * mu * mv + cuu * mv * mv) / det : 1e300;
-      const bool planar = s0 * s0 >= 3. * s00 && lmin >= min_spread * sigma * sigma && mahalanobis2 <= 4.;
-      if(robust)
-      {
-        ws.bin_values.resize(n);
-        for(std::size_t k = 0; k < n; ++k)
-          ws.bin_values[k] = std::make_pair(e[k].h, e[k].w);
-        c = robust_location(ws.bin_values);
-      }
-      else
-        c = sh / s0;
-      if(!planar)
-      {
-        out.valid[b] = 1;
-        out.height[b] = static_cast<float>(c);
-        continue;
-      }
-    }
-    const int iterations = robust ? 4 : 1;
-    for(int it = 0; it < iterations; ++it)
-    {
-      if(robust)
-      {
-        // Huber weights from the current residuals, the threshold from their weighted MAD
-        ws.bin_values.resize(n);
-        for(std::size_t k = 0; k < n; ++k)
-          ws.bin_values[k] =
-              std::make_pair(static_cast<float>(std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv))), e[k].w);
-        const double delta = 1.345 * 1.4826 * weighted_median(ws.bin_values);
-        for(std::size_t k = 0; k < n; ++k)
-        {
-          const double r = std::abs(e[k].h - (c + a * e[k].du + bb * e[k].dv));
-          ws.w[k] = e[k].w * (delta > 0 && r > delta ? delta / r : 1.);
-        }
-      }
-      double s0 = 0, su = 0, sv = 0, suu = 0, suv = 0, svv = 0, sh = 0, suh = 0, svh = 0;
-      for(std::size_t k = 0; k < n; ++k)
-      {
-        const double w = ws.w[k], du = e[k].du, dv = e[k].dv, h = e[k].h;
-        s0 += w;
-        su += w * du;
-        sv += w * dv;
-        suu += w * du * du;
-        suv += w * du * dv;
-        svv += w * dv * dv;
-        sh += w * h;
-        suh += w * du * h;
-        svh += w * dv * h;
-      }
-      if(!(s0 > 0))
-        break;
-      Eigen::Matrix3d A;
-      A << s0, su, sv, su, suu + ridge * s0, suv, sv, suv, svv + ridge * s0;
-      const Eigen::Vector3d x = A.ldlt().solve(Eigen::Vector3d(sh, suh, svh));
-      if(!x.allFinite())
-        break;
-      c = x[0];
-      a = x[1];
-      bb = x[2];
-    }
     out.valid[b] = 1;
-    out.height[b] = static_cast<float>(c);
+    out.height[b] =
+        static_cast<float>(local_plane_height(ws.local.data() + ws.offset[b], ws.count[b], sigma, robust, ws));
   }
+}
+
+/// Kernel regression of heights (a Gaussian process's posterior mean) over a prior mean `p`:
+/// `h(x) = p(x) + c + sum_j alpha_j k(x, x_j)`, `k(x, y) = exp(-|x - y|^2 / (2 length^2))`,
+/// `alpha = (K + nugget W^-1)^-1 (h - p - c)`, W the samples' weights and c the weighted mean of
+/// `h - p`. Unlike a local plane it follows a smooth detail between the samples to high order, which is
+/// what there is to gain where a texture has 3 or 4 samples per period; the nugget (relative to the
+/// kernel's unit variance) smooths the noise. The leave-one-out residuals come in closed form,
+/// `alpha_j / (K + nugget W^-1)^-1_jj`, for the prior and without it from one factorisation.
+struct Kernel_heights
+{
+  double length = 1, nugget = 1e-4, mean = 0;
+  std::vector<double> u, v, h, w, prior;
+  Eigen::MatrixXd K;
+  Eigen::VectorXd alpha;
+
+  /// Keeps the samples of `samples[0, n)` within `extent` of the origin (in both coordinates);
+  /// `prior_at(u, v)` gives the prior mean at a sample. Returns their count.
+  template <typename Prior>
+  std::size_t gather(const std::vector<Weighted_sample>& samples, std::size_t n, double extent, Prior&& prior_at)
+  {
+    u.clear();
+    v.clear();
+    h.clear();
+    w.clear();
+    prior.clear();
+    for(std::size_t k = 0; k < n; ++k)
+      if(std::abs(samples[k].u) <= extent && std::abs(samples[k].v) <= extent && samples[k].weight > 0)
+      {
+        u.push_back(samples[k].u);
+        v.push_back(samples[k].v);
+        h.push_back(samples[k].h);
+        w.push_back(samples[k].weight);
+        prior.push_back(prior_at(samples[k].u, samples[k].v));
+      }
+    return u.size();
+  }
+
+  /// Factorises the kernel matrix of the gathered samples; false if it fails or fewer than 3.
+  bool factorise(Eigen::LLT<Eigen::MatrixXd>& llt)
+  {
+    const std::size_t m = u.size();
+    if(m < 3)
+      return false;
+    const double inv2l2 = 1. / (2. * length * length);
+    K.resize(m, m);
+    for(std::size_t a = 0; a < m; ++a)
+    {
+      K(a, a) = 1. + nugget / w[a];
+      for(std::size_t b = 0; b < a; ++b)
+      {
+        const double du = u[a] - u[b], dv = v[a] - v[b];
+        K(a, b) = K(b, a) = std::exp(-(du * du + dv * dv) * inv2l2);
+      }
+    }
+    llt.compute(K);
+    return llt.info() == Eigen::Success;
+  }
+
+  /// Solves for the weights with the prior (`use_prior`) or without; the mean follows.
+  bool solve(const Eigen::LLT<Eigen::MatrixXd>& llt, bool use_prior)
+  {
+    const std::size_t m = u.size();
+    double sw = 0, swr = 0;
+    for(std::size_t k = 0; k < m; ++k)
+    {
+      sw += w[k];
+      swr += w[k] * (h[k] - (use_prior ? prior[k] : 0.));
+    }
+    mean = swr / sw;
+    Eigen::VectorXd y(m);
+    for(std::size_t k = 0; k < m; ++k)
+      y[k] = h[k] - (use_prior ? prior[k] : 0.) - mean;
+    alpha = llt.solve(y);
+    return alpha.allFinite();
+  }
+
+  /// Sum of the squared leave-one-out residuals of the samples within `radius` of the origin, given the
+  /// diagonal of the inverse kernel matrix; the count goes to `count`.
+  double loo_error(const Eigen::VectorXd& inverse_diagonal, double radius, std::size_t& count) const
+  {
+    double e = 0;
+    count = 0;
+    for(std::size_t k = 0; k < u.size(); ++k)
+      if(u[k] * u[k] + v[k] * v[k] <= radius * radius && inverse_diagonal[k] > 0)
+      {
+        const double r = alpha[k] / inverse_diagonal[k];
+        e += r * r;
+        ++count;
+      }
+    return e;
+  }
+
+  /// The fitted height at (x, y), without the prior (add it when it was used).
+  double operator()(double x, double y) const
+  {
+    const double inv2l2 = 1. / (2. * length * length);
+    double s = mean;
+    for(std::size_t k = 0; k < u.size(); ++k)
+    {
+      const double du = x - u[k], dv = y - v[k];
+      s += alpha[k] * std::exp(-(du * du + dv * dv) * inv2l2);
+    }
+    return s;
+  }
+};
+
+/// Diagonal of the inverse of the factorised matrix.
+inline Eigen::VectorXd inverse_diagonal(const Eigen::LLT<Eigen::MatrixXd>& llt, std::size_t m)
+{
+  // L^-1 column by column: (A^-1)_jj = |L^-1 e_j|^2
+  const Eigen::MatrixXd Linv = llt.matrixL().solve(Eigen::MatrixXd::Identity(m, m));
+  return Linv.colwise().squaredNorm().transpose();
 }
 
 /// Estimates the heights of the bins of `grid` from `samples`. The tangential weight of a sample at

@@ -15,6 +15,7 @@
 #include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
@@ -140,33 +141,215 @@ inline void refine_registration(const Patch_set& source, const Height_field& fie
   m.dh = static_cast<float>(dh);
 }
 
+/// The kernel of the fine heights (Kernel_heights): its length and nugget; a length of 0 selects the
+/// local linear estimator instead.
+struct Kernel_parameters
+{
+  double length = 0;
+  double nugget = 1e-4;
+};
+
+/// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
+/// field of its similar patches' samples `samples[n_own, end)` as prior mean where that predicts its own
+/// samples better (leave-one-out, closed form, over those within half the patch radius; the comparison
+/// is fair because both predictions leave out the same sample and nothing else). A bin is valid within
+/// two bin widths of an own sample. Returns whether the prior was used.
+inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_t n_own, const Grid_geometry& grid,
+                         const Kernel_parameters& kp, bool robust, Height_field& out, Height_field_workspace& ws)
+{
+  const double radius = 0.5 * grid.side * grid.bin_width;
+  const int nb = grid.size();
+  out.grid = grid;
+  out.height.assign(nb, 0.f);
+  out.valid.assign(nb, 0);
+  bool has_prior = samples.size() > n_own;
+  Height_field& prior = ws.prior;
+  if(has_prior)
+  {
+    const std::vector<Weighted_sample> similar(samples.begin() + n_own, samples.end());
+    estimate_height_field(similar, grid, grid.bin_width / std::sqrt(2.), grid.bin_width, robust, prior, ws, 1);
+  }
+  bool prior_everywhere = true;
+  Kernel_heights kh;
+  kh.length = kp.length;
+  kh.nugget = kp.nugget;
+  // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
+  const double edge = radius - 0.5 * grid.bin_width;
+  kh.gather(samples, n_own, radius + 2. * kp.length, [&](double u, double v) {
+    double H = 0;
+    if(has_prior && !prior.interpolate(std::max(-edge, std::min(edge, u)), std::max(-edge, std::min(edge, v)), H) &&
+       u * u + v * v <= 0.25 * radius * radius)
+      prior_everywhere = false; // where the comparison is made
+    return H;
+  });
+  has_prior = has_prior && prior_everywhere;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  if(!kh.factorise(llt) || !kh.solve(llt, false))
+    return false;
+  if(robust)
+  {
+    // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
+    // down-weighted in proportion (a few reweighted fits); clean samples keep their weights
+    std::vector<double> r(kh.u.size()), a(kh.u.size());
+    const std::vector<double> w0 = kh.w;
+    for(int it = 0; it < 3; ++it)
+    {
+      for(std::size_t k = 0; k < r.size(); ++k)
+        a[k] = r[k] = std::abs(kh.nugget / kh.w[k] * kh.alpha[k]); // the fit's residual at sample k
+      std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+      const double delta = 3. * 1.4826 * a[a.size() / 2];
+      bool changed = false;
+      for(std::size_t k = 0; k < r.size(); ++k)
+      {
+        const double w = r[k] > delta && delta > 0 ? w0[k] * delta / r[k] : w0[k];
+        changed = changed || std::abs(w - kh.w[k]) > 1e-3 * w0[k];
+        kh.w[k] = w;
+      }
+      if(!changed)
+        break;
+      if(!kh.factorise(llt) || !kh.solve(llt, false))
+        return false;
+    }
+  }
+  bool use_prior = false;
+  if(has_prior)
+  {
+    const Eigen::VectorXd d = inverse_diagonal(llt, kh.u.size());
+    std::size_t c0 = 0, c1 = 0;
+    const double e0 = kh.loo_error(d, 0.5 * radius, c0);
+    if(kh.solve(llt, true))
+    {
+      const double e1 = kh.loo_error(d, 0.5 * radius, c1);
+      use_prior = c1 > 0 && e1 < e0;
+    }
+    if(!use_prior)
+      kh.solve(llt, false);
+  }
+  const double support2 = 4. * grid.bin_width * grid.bin_width;
+  for(int a = 0; a < grid.side; ++a)
+    for(int b = 0; b < grid.side; ++b)
+    {
+      const double u = grid.centre(a), v = grid.centre(b);
+      double d2 = std::numeric_limits<double>::infinity();
+      for(std::size_t k = 0; k < kh.u.size(); ++k)
+        d2 = std::min(d2, (kh.u[k] - u) * (kh.u[k] - u) + (kh.v[k] - v) * (kh.v[k] - v));
+      if(d2 > support2)
+        continue;
+      double H = 0;
+      if(use_prior && !prior.interpolate(u, v, H))
+        continue;
+      const int bin = a * grid.side + b;
+      out.valid[bin] = 1;
+      out.height[bin] = static_cast<float>(H + kh(u, v));
+    }
+  return use_prior;
+}
+
+/// The kernel for the fine fields of `patches`: the length (0.5 to 2 times `spacing`) and nugget
+/// (1e-4 to 10) whose leave-one-out error over the own samples of up to `probes` patches, within half
+/// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
+/// reach to the detail, without a parameter.
+inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, double spacing, std::size_t probes)
+{
+  const double lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0};
+  const double nuggets[] = {1e-4, 1e-3, 1e-2, 1e-1, 1., 10.};
+  double best = std::numeric_limits<double>::infinity();
+  Kernel_parameters chosen;
+  chosen.length = spacing;
+  const std::size_t stride = std::max<std::size_t>(1, patches.size() / std::max<std::size_t>(1, probes));
+  std::vector<Weighted_sample> samples;
+  for(double l : lengths)
+    for(double g : nuggets)
+    {
+      double e = 0;
+      std::size_t count = 0;
+      for(std::size_t i = 0; i < patches.size(); i += stride)
+      {
+        if(!patches.patch_valid[i])
+          continue;
+        samples.clear();
+        for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
+        {
+          const Patch_point& p = patches.samples[k];
+          samples.push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
+        }
+        Kernel_heights kh;
+        kh.length = l * spacing;
+        kh.nugget = g;
+        kh.gather(samples, samples.size(), radius + 2. * kh.length, [](double, double) { return 0.; });
+        Eigen::LLT<Eigen::MatrixXd> llt;
+        if(!kh.factorise(llt) || !kh.solve(llt, false))
+          continue;
+        std::size_t c = 0;
+        e += kh.loo_error(inverse_diagonal(llt, kh.u.size()), 0.5 * radius, c);
+        count += c;
+      }
+      if(count > 0 && e / double(count) < best)
+      {
+        best = e / double(count);
+        chosen.length = l * spacing;
+        chosen.nugget = g;
+      }
+    }
+  return chosen;
+}
+
 /// Super-resolved height field of patch `i` of `query_set` from its own samples (weight 1) and those of
 /// its `matches` (in `sources[match_sets[k]]`, weights w_sim). With `registration_rounds` > 0, each
 /// similar patch is then registered onto the estimate (refine_registration()) and the field rebuilt.
-inline void synthesize_patch(const std::vector<const Patch_set*>& sources, std::uint32_t query_set, std::uint32_t i,
+/// With a kernel (`kernel.length > 0`), the field is kernel_field(): the patch's own samples over its
+/// similar patches' where they help; else the local linear heights of all the samples merged. Returns
+/// whether the similar patches' samples were used.
+inline bool synthesize_patch(const std::vector<const Patch_set*>& sources, std::uint32_t query_set, std::uint32_t i,
                              std::vector<Match>& matches, const std::vector<std::uint32_t>& match_sets,
                              const Grid_geometry& grid, bool robust, int registration_rounds, double max_shift,
-                             Height_field& out, std::vector<Weighted_sample>& scratch, Height_field_workspace& ws)
+                             Height_field& out, std::vector<Weighted_sample>& scratch, Height_field_workspace& ws,
+                             const Kernel_parameters& kernel = Kernel_parameters())
 {
   const double sigma = grid.bin_width / std::sqrt(2.); // exp(-t^2 / d_sr^2)
-  auto build = [&]() {
+  std::size_t n_own = 0;
+  auto gather = [&]() {
     scratch.clear();
     Match self;
     self.patch = i;
     lift_samples(*sources[query_set], self, scratch);
+    n_own = scratch.size();
     for(std::size_t k = 0; k < matches.size(); ++k)
       lift_samples(*sources[match_sets.empty() ? query_set : match_sets[k]], matches[k], scratch);
-    estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1); // local linear
   };
-  build();
+  if(kernel.length > 0)
+  {
+    // the prior from the similar patches of the same scan whose samples cannot be the query's own: a
+    // patch that overlaps the query holds its points, which would bias the leave-one-out comparison
+    // towards the prior
+    const Patch_set& q = *sources[query_set];
+    const double reach = 2. * (0.5 * grid.side * grid.bin_width + 1.5 * q.lr_grid.bin_width);
+    scratch.clear();
+    Match self;
+    self.patch = i;
+    lift_samples(q, self, scratch);
+    n_own = scratch.size();
+    for(std::size_t k = 0; k < matches.size(); ++k)
+    {
+      const std::uint32_t set = match_sets.empty() ? query_set : match_sets[k];
+      if(set == query_set && (q.frames[matches[k].patch].origin - q.frames[i].origin).norm() < reach)
+        continue;
+      lift_samples(*sources[set], matches[k], scratch);
+    }
+    return kernel_field(scratch, n_own, grid, kernel, robust, out, ws);
+  }
+  gather();
+  estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1); // local linear
   if(matches.empty())
-    return;
+    return false;
   for(int round = 0; round < registration_rounds; ++round)
   {
     for(std::size_t k = 0; k < matches.size(); ++k)
       refine_registration(*sources[match_sets.empty() ? query_set : match_sets[k]], out, robust, max_shift, matches[k]);
-    build();
+    gather();
+    estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1);
   }
+  return true;
 }
 
 } // namespace internal

@@ -5,8 +5,9 @@
 //
 // proj(q) combines the projections of q onto the super-resolved patches of the input points nearest
 // to q, with weights w_prox = exp(-|p - q|^2 / (2 sigma^2)), robustly: the minimiser of
-// sum w_prox |proj(q, P_p) - q~| by iteratively reweighted least squares. Candidates are the lifted
-// valid bins of each patch near its own centre, so their number (and memory) is linear in the output.
+// sum w_prox |proj(q, P_p) - q~| by iteratively reweighted least squares. Candidates are a jittered grid
+// over each input point's restricted Voronoi cell, so they are as dense everywhere, and their number
+// (and memory) is linear in the output.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
@@ -15,6 +16,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
@@ -149,21 +152,86 @@ struct Super_resolved_surface
   }
 };
 
-/// The candidate points of patch i: its valid fine bins within `emit_radius` of its centre (in patch
-/// coordinates), lifted onto the patch's super-resolved surface.
-inline void patch_candidates(const Super_resolved_surface& s, std::size_t i, double emit_radius, std::vector<Vec3>& out)
+/// A deterministic number in [0, 1) from three integers (splitmix64 of their mix).
+inline double hash_unit(std::uint64_t a, std::uint64_t b, std::uint64_t c)
 {
-  const Local_frame& f = s.patches->frames[i];
-  const int m = s.grid.side;
-  const float* hh = s.heights.data() + i * s.grid.size();
-  const std::uint8_t* vv = s.bin_valid.data() + i * s.grid.size();
-  for(int a = 0; a < m; ++a)
-    for(int b = 0; b < m; ++b)
+  std::uint64_t z =
+      a * 0x9E3779B97F4A7C15ull + b * 0xBF58476D1CE4E5B9ull + c * 0x94D049BB133111EBull + 0x2545F4914F6CDD1Dull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  z ^= z >> 31;
+  return double(z >> 11) * (1. / 9007199254740992.);
+}
+
+/// The candidate points of the cell of input point `i`: the points of a jittered grid of spacing
+/// `spacing` over its frame `f`, lifted onto its super-resolved heights where they are valid (onto the
+/// frame's surface if it has none), that are closer to `sites[i]` than to any of its `neighbours` (pairs index, squared
+/// distance, from the nearest: its restricted Voronoi cell, or a superset of it when a natural neighbour
+/// is not among them), and within the farthest neighbour's distance and `max_radius`. Every part of the
+/// surface is in one cell, so the candidates are as dense everywhere, whatever the input's density.
+inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, const Local_frame& f,
+                            const std::vector<Vec3>& sites,
+                            const std::vector<std::pair<std::uint32_t, double>>& neighbours, double spacing,
+                            double max_radius, std::vector<Vec3>& out)
+{
+  const bool field = s.patch_valid[i] != 0;
+  double r2 = 0;
+  for(const auto& nb : neighbours)
+    r2 = std::max(r2, nb.second);
+  const double radius = std::min(max_radius, std::sqrt(r2));
+  const int reach = static_cast<int>(std::ceil(radius / spacing));
+  const Vec3& site = sites[i];
+  double nearest2 = std::numeric_limits<double>::infinity();
+  for(const auto& nb : neighbours)
+    if(nb.first != i)
+      nearest2 = std::min(nearest2, nb.second);
+  const double border2 = 0.25 * nearest2;
+  std::vector<double> angles;
+  for(int a = -reach; a <= reach; ++a)
+    for(int b = -reach; b <= reach; ++b)
     {
-      const double u = s.grid.centre(a), v = s.grid.centre(b);
-      if(u * u + v * v > emit_radius * emit_radius || !vv[a * m + b])
+      const std::uint64_t ka = static_cast<std::uint64_t>(a + reach), kb = static_cast<std::uint64_t>(b + reach);
+      const double u = (a + hash_unit(i, ka, kb) - 0.5) * spacing;
+      const double v = (b + hash_unit(i, kb + 0x10000, ka) - 0.5) * spacing;
+      if(u * u + v * v > radius * radius)
         continue;
-      out.push_back(from_patch_coordinates(f, u, v, hh[a * m + b]));
+      double H = 0; // without a fine field, on the tangent plane: the projection moves it onto the
+                    // patches that cover it
+      if(field && !s.interpolate(i, u, v, H))
+        continue; // the cell's point has a field, which does not reach there
+      const Vec3 c = from_patch_coordinates(f, u, v, H);
+      const double d2 = (c - site).squaredNorm();
+      bool inside = c.allFinite();
+      for(const auto& nb : neighbours)
+        if(nb.first != i && (c - sites[nb.first]).squaredNorm() < d2)
+        {
+          inside = false;
+          break;
+        }
+      // on the scan's border: beyond half the nearest neighbour's distance, only where the neighbours
+      // surround the candidate (in the tangent plane, no angular gap much over half a turn), so that the
+      // output does not spill past the data (at most about a quarter of the distance to the 8th neighbour)
+      if(inside && d2 > border2)
+      {
+        const Vec3 dc = c - site;
+        const double cu = dc.dot(f.t1), cv = dc.dot(f.t2);
+        angles.clear();
+        for(const auto& nb : neighbours)
+          if(nb.first != i)
+          {
+            const Vec3 e = sites[nb.first] - site;
+            angles.push_back(std::atan2(e.dot(f.t2) - cv, e.dot(f.t1) - cu));
+          }
+        angles.push_back(std::atan2(-cv, -cu)); // the site itself
+        std::sort(angles.begin(), angles.end());
+        double gap = angles.front() + 2 * CGAL_PI - angles.back();
+        for(std::size_t k = 1; k < angles.size(); ++k)
+          gap = std::max(gap, angles[k] - angles[k - 1]);
+        inside = gap < 1.15 * CGAL_PI; // a little more than half a turn: the cells of a sampling's
+                                       // obtuse triangles reach past their neighbours' hull
+      }
+      if(inside)
+        out.push_back(c);
     }
 }
 
