@@ -307,23 +307,13 @@ inline bool synthesize_patch(const std::vector<const Patch_set*>& sources, std::
                              const Kernel_parameters& kernel = Kernel_parameters())
 {
   const double sigma = grid.bin_width / std::sqrt(2.); // exp(-t^2 / d_sr^2)
+  // the kernel's prior leaves out the similar patches of the same scan whose samples can be the query's
+  // own: a patch that overlaps the query holds its points, which would bias the leave-one-out
+  // comparison towards the prior
+  const Patch_set& q = *sources[query_set];
+  const double reach = 2. * (0.5 * grid.side * grid.bin_width + 1.5 * q.lr_grid.bin_width);
   std::size_t n_own = 0;
   auto gather = [&]() {
-    scratch.clear();
-    Match self;
-    self.patch = i;
-    lift_samples(*sources[query_set], self, scratch);
-    n_own = scratch.size();
-    for(std::size_t k = 0; k < matches.size(); ++k)
-      lift_samples(*sources[match_sets.empty() ? query_set : match_sets[k]], matches[k], scratch);
-  };
-  if(kernel.length > 0)
-  {
-    // the prior from the similar patches of the same scan whose samples cannot be the query's own: a
-    // patch that overlaps the query holds its points, which would bias the leave-one-out comparison
-    // towards the prior
-    const Patch_set& q = *sources[query_set];
-    const double reach = 2. * (0.5 * grid.side * grid.bin_width + 1.5 * q.lr_grid.bin_width);
     scratch.clear();
     Match self;
     self.patch = i;
@@ -332,13 +322,15 @@ inline bool synthesize_patch(const std::vector<const Patch_set*>& sources, std::
     for(std::size_t k = 0; k < matches.size(); ++k)
     {
       const std::uint32_t set = match_sets.empty() ? query_set : match_sets[k];
-      if(set == query_set && (q.frames[matches[k].patch].origin - q.frames[i].origin).norm() < reach)
+      if(kernel.length > 0 && set == query_set &&
+         (q.frames[matches[k].patch].origin - q.frames[i].origin).norm() < reach)
         continue;
       lift_samples(*sources[set], matches[k], scratch);
     }
-    return kernel_field(scratch, n_own, grid, kernel, robust, out, ws);
-  }
+  };
   gather();
+  if(kernel.length > 0)
+    return kernel_field(scratch, n_own, grid, kernel, robust, out, ws);
   estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1); // local linear
   if(matches.empty())
     return false;
