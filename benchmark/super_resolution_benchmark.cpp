@@ -5,9 +5,11 @@
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
+//                              [--noise PERCENT]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
 // --mesh adds FILE to the table of every shape.
+// --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -36,6 +38,7 @@ struct Config
   std::uint64_t seed = 1;
   int threads = 0;
   double period_in_spacings = 4; ///< texture period, in input spacings
+  double noise = 0.0001;         ///< of the diagonal, in the --shapes and --ablation tables
   std::string shape = "bumpy-sphere";
   std::vector<std::string> meshes; ///< added to the table of every shape
   psr::Qsr_options qsr;            ///< base options of every QSR run (grid sides, radii)
@@ -249,9 +252,9 @@ void table2(const Config& cfg)
 
 void ablation(const Config& cfg)
 {
-  std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n\n",
-              cfg.shape.c_str(), cfg.points, cfg.period_in_spacings);
-  Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
+  std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise %g%%, output 4x\n\n", cfg.shape.c_str(),
+              cfg.points, cfg.period_in_spacings, 100 * cfg.noise);
+  Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
   print_rows(compare(c,
                      {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
                       "QSR (least squares)", "local fit"},
@@ -261,14 +264,14 @@ void ablation(const Config& cfg)
 
 void shapes_table(const Config& cfg)
 {
-  std::printf("\n## Every shape: %zu input points, period %.1f spacings, noise 0.01%%, output 4x\n", cfg.points,
-              cfg.period_in_spacings);
+  std::printf("\n## Every shape: %zu input points, period %.1f spacings, noise %g%%, output 4x\n", cfg.points,
+              cfg.period_in_spacings, 100 * cfg.noise);
   std::vector<std::string> names = psr::shape_names();
   for(const std::string& m : cfg.meshes)
     names.push_back("mesh:" + m);
   for(const std::string& name : names)
   {
-    Case c = make_case(name, cfg.points, cfg.period_in_spacings, 0.0001, cfg.seed);
+    Case c = make_case(name, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
     std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
     print_rows(compare(c, {"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"}, cfg, 4 * c.input.size()),
                c.diagonal);
@@ -529,6 +532,8 @@ int main(int argc, char** argv)
       cfg.qsr.similarity_radius = std::stod(value());
     else if(a == "--period")
       cfg.period_in_spacings = std::stod(value());
+    else if(a == "--noise")
+      cfg.noise = std::stod(value()) / 100.;
     else
     {
       std::cerr << "super_resolution_benchmark: unknown option '" << a << "'\n";
