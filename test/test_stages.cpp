@@ -10,9 +10,11 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <new>
 #include <random>
 
 using namespace CGAL::Point_set_super_resolution::internal;
@@ -1021,4 +1023,97 @@ TEST(PoissonResampling, CancellationStopsBothPhases)
     for(std::size_t i = 1; i < seen.size(); ++i)
       EXPECT_GE(seen[i], seen[i - 1]);
   }
+}
+
+// Elimination far below the number of candidates goes by quarters: in one step every candidate would be
+// in every neighbourhood of radius 2 r_max (100,000 candidates to 10: 10^10 pairs, which does not fit).
+TEST(PoissonResampling, FarBelowTheCandidatesGoesByQuarters)
+{
+  const std::vector<Vec3> pts = random_unit_square(100000, 16);
+  std::vector<double> seen;
+  Progress progress([&](double f) {
+    seen.push_back(f);
+    return true;
+  });
+  progress.begin_stage(0.5, 0.5);
+  const auto kept = eliminate_samples(pts, 10, 1., 0., 2, &progress);
+  ASSERT_EQ(kept.size(), 10u);
+  for(std::size_t k = 1; k < kept.size(); ++k)
+    ASSERT_LT(kept[k - 1], kept[k]);
+  ASSERT_LT(kept.back(), pts.size());
+  // spread like a Poisson-disk set of 10 (10 random points have a minimum distance about 0.05)
+  double dmin = 1;
+  for(std::size_t a = 0; a < kept.size(); ++a)
+    for(std::size_t b = a + 1; b < kept.size(); ++b)
+      dmin = std::min(dmin, (pts[kept[a]] - pts[kept[b]]).norm());
+  EXPECT_GT(dmin, 0.4 * poisson_radius_for_count(1., 10) * 2);
+  // the caller's stage, once, in order
+  ASSERT_FALSE(seen.empty());
+  EXPECT_GE(seen.front(), 0.5);
+  EXPECT_LE(seen.back(), 1.);
+  for(std::size_t i = 1; i < seen.size(); ++i)
+    EXPECT_GE(seen[i], seen[i - 1]);
+  EXPECT_EQ(progress.stage_start(), 0.5);
+  EXPECT_EQ(kept, eliminate_samples(pts, 10, 1., 0., 1));
+  EXPECT_EQ(eliminate_samples(pts, 1, 1., 0., 2).size(), 1u);
+#ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
+  const auto cgal = eliminate_samples_with_cgal(pts, 10, 1.);
+  ASSERT_EQ(cgal.size(), 10u);
+  double cmin = 1;
+  for(std::size_t a = 0; a < cgal.size(); ++a)
+    for(std::size_t b = a + 1; b < cgal.size(); ++b)
+      cmin = std::min(cmin, (pts[cgal[a]] - pts[cgal[b]]).norm());
+  EXPECT_GT(cmin, 0.4 * poisson_radius_for_count(1., 10) * 2);
+#endif
+}
+
+// An exception in a parallel loop's body (an allocation that fails) reaches the caller; leaving an
+// OpenMP region by an exception would terminate the program (exit 134).
+TEST(Parallel, AnExceptionInTheBodyReachesTheCaller)
+{
+  for(int threads : {1, 2})
+  {
+    Progress progress(nullptr);
+    std::atomic<int> calls{0};
+    EXPECT_THROW(parallel_for(100000, threads, progress,
+                              [&](std::size_t i, int) {
+                                ++calls;
+                                if(i == 777)
+                                  throw std::bad_alloc();
+                              }),
+                 std::bad_alloc);
+    EXPECT_LT(calls.load(), 100000) << "the loop went on after the failure";
+    EXPECT_FALSE(progress.cancelled());
+  }
+}
+
+// An allocation that fails during the run (past the memory guard's estimate) is the documented
+// Insufficient_memory refusal, with nothing written to the output.
+TEST(Pipeline, AFailedAllocationIsInsufficientMemory)
+{
+  struct Failing_allocation : Stage_observer
+  {
+    void similar_patches(const Settings&, const Patch_set&, const Point_index&,
+                         const std::vector<std::vector<Match>>&) override
+    {
+      throw std::bad_alloc();
+    }
+  } fail;
+  const Cloud c = sphere(1., 2000, 21);
+  Settings s;
+  s.threads = 2;
+  s.observer = &fail;
+  CGAL::Point_set_super_resolution::Super_resolution_report report;
+  std::vector<Vec3> out_p{Vec3(1, 2, 3)}, out_n{Vec3(0, 0, 1)};
+  try
+  {
+    super_resolve(c.p, c.n, s, nullptr, report, out_p, out_n);
+    ADD_FAILURE() << "no exception";
+  }
+  catch(const CGAL::Point_set_super_resolution::Insufficient_memory& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("an allocation failed"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(out_p.empty());
+  EXPECT_TRUE(out_n.empty());
 }

@@ -26,6 +26,7 @@
 #include <functional>
 #include <iterator>
 #include <limits>
+#include <new>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -620,7 +621,20 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   Progress progress(callback);
   out_points.clear();
   out_normals.clear();
-  const bool done = super_resolve_clean(pts, nrm, s, progress, report, out_points, out_normals);
+  bool done = false;
+  try
+  {
+    done = super_resolve_clean(pts, nrm, s, progress, report, out_points, out_normals);
+  }
+  catch(const std::bad_alloc&)
+  {
+    // the estimate of the memory guard passed, the system did not: the documented refusal, not a crash
+    out_points.clear();
+    out_normals.clear();
+    throw Insufficient_memory("an allocation failed during the run, although its estimate (" +
+                              std::to_string(static_cast<long long>(report.estimated_memory_bytes / 1048576.)) +
+                              " MiB) fitted the memory available; try fewer output points or smaller grids");
+  }
   if(!done)
   {
     report.cancelled = true;
@@ -772,7 +786,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
    \throws CGAL::Point_set_super_resolution::Insufficient_memory if the run's estimated memory exceeds
    what is available (the machine's available memory, or the process's address-space limit): at the
    start if even the smallest fine grid (`m_sr = m_lr`) would not fit, else once `m_sr` is known,
-   after the similar-patch search and before the fine grids and the output are allocated.
+   after the similar-patch search and before the fine grids and the output are allocated; and if an
+   allocation fails during the run all the same (no `std::bad_alloc` escapes).
 */
 template <typename ConcurrencyTag, typename PointRange, typename OutputIterator,
           typename NamedParameters = parameters::Default_named_parameters>

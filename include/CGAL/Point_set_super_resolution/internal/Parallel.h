@@ -11,6 +11,7 @@
 #endif
 
 #include <atomic>
+#include <exception>
 #include <cstddef>
 #include <functional>
 
@@ -60,25 +61,41 @@ private:
 
 /// Runs `body(i, thread)` for i in [0, n) on `threads` threads, `thread` in [0, threads). Each i is
 /// processed by exactly one call, so results written at index i do not depend on the thread count.
-/// Stops early when `progress` is cancelled.
+/// Stops early when `progress` is cancelled. An exception thrown by `body` (std::bad_alloc, say) stops
+/// the loop and is rethrown to the caller once every thread has stopped (an exception must not leave
+/// an OpenMP region: it would terminate the program).
 template <typename Body> void parallel_for(std::size_t n, int threads, Progress& progress, Body&& body)
 {
   std::atomic<std::size_t> done{0};
   const std::size_t report_every = n / 200 + 1;
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 16) num_threads(threads)
   for(long long ii = 0; ii < static_cast<long long>(n); ++ii)
   {
-    if(progress.cancelled())
+    if(progress.cancelled() || failed.load(std::memory_order_relaxed))
       continue;
     const std::size_t i = static_cast<std::size_t>(ii);
-    body(i, omp_get_thread_num());
+    try
+    {
+      body(i, omp_get_thread_num());
+    }
+    catch(...)
+    {
+#pragma omp critical(psr_parallel_for_error)
+      if(!error)
+        error = std::current_exception();
+      failed.store(true);
+      continue;
+    }
     const std::size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
     if(omp_get_thread_num() == 0 && d % report_every == 0)
       progress.report(double(d) / double(n));
   }
 #else
   (void)threads;
+  (void)failed;
   for(std::size_t i = 0; i < n && !progress.cancelled(); ++i)
   {
     body(i, 0);
@@ -86,6 +103,8 @@ template <typename Body> void parallel_for(std::size_t n, int threads, Progress&
       progress.report(double(i + 1) / double(n));
   }
 #endif
+  if(error)
+    std::rethrow_exception(error);
   if(!progress.cancelled())
     progress.report(1.);
 }

@@ -45,6 +45,42 @@ inline double poisson_radius_for_count(double area, std::size_t count)
   return std::sqrt(area / (2. * std::sqrt(3.) * double(std::max<std::size_t>(count, 1))));
 }
 
+/// The elimination of `points` to `target_count` (> 0) samples by successive eliminations
+/// `eliminate(points, count)` (indices kept, increasing; empty when cancelled) to a quarter of the
+/// samples at most, with their own r_max: one elimination far below the number of samples would have
+/// every sample in every neighbourhood of radius 2 r_max (memory quadratic in the samples, time cubic;
+/// 18 s and 70 MB from 2,000 candidates to one). The last step is from at most 4 times the target, as
+/// a super-resolution to 4 times the input is. Returns the indices (increasing) kept, empty when cancelled.
+template <typename Eliminate>
+std::vector<std::uint32_t> eliminate_in_stages(const std::vector<Vec3>& points, std::size_t target_count,
+                                               Eliminate&& eliminate)
+{
+  std::vector<std::uint32_t> kept(points.size());
+  for(std::size_t i = 0; i < kept.size(); ++i)
+    kept[i] = static_cast<std::uint32_t>(i);
+  std::vector<Vec3> current = points;
+  while(current.size() > target_count)
+  {
+    const std::size_t count =
+        current.size() > 4 * target_count ? std::max((current.size() + 3) / 4, 4 * target_count) : target_count;
+    const std::vector<std::uint32_t> step = eliminate(current, count);
+    if(step.empty())
+      return step; // cancelled
+    std::vector<Vec3> next;
+    std::vector<std::uint32_t> next_kept;
+    next.reserve(step.size());
+    next_kept.reserve(step.size());
+    for(std::uint32_t k : step)
+    {
+      next.push_back(current[k]);
+      next_kept.push_back(kept[k]);
+    }
+    current.swap(next);
+    kept.swap(next_kept);
+  }
+  return kept;
+}
+
 /// Returns the indices (increasing) of the samples of `points` that are kept.
 /// If `target_count` > 0, exactly min(target_count, points.size()) samples are kept, with Yuksel's
 /// r_max computed from `area`; otherwise samples are eliminated until no two kept samples are closer
@@ -64,6 +100,21 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     kept.resize(n);
     for(std::size_t i = 0; i < n; ++i)
       kept[i] = static_cast<std::uint32_t>(i);
+    return kept;
+  }
+  if(by_count && n > 4 * target_count)
+  {
+    // stage k reports over [1 - 2^-k, 1 - 2^-(k+1)] of the caller's stage
+    const double start = progress ? progress->stage_start() : 0., width = progress ? progress->stage_width() : 1.;
+    double done = 0;
+    kept = eliminate_in_stages(points, target_count, [&](const std::vector<Vec3>& pts, std::size_t count) {
+      if(progress)
+        progress->begin_stage(start + width * done, width * 0.5 * (1. - done));
+      done += 0.5 * (1. - done);
+      return eliminate_samples(pts, count, area, 0., threads, progress);
+    });
+    if(progress)
+      progress->begin_stage(start, width);
     return kept;
   }
   const double r_max = by_count ? poisson_radius_for_count(area, target_count) : 0.5 * min_distance;
@@ -224,6 +275,10 @@ inline std::vector<std::uint32_t> eliminate_samples_with_cgal(const std::vector<
   }
   if(target_count == 0)
     return kept;
+  if(n > 4 * target_count)
+    return eliminate_in_stages(points, target_count, [&](const std::vector<Vec3>& p, std::size_t count) {
+      return eliminate_samples_with_cgal(p, count, area);
+    });
   std::vector<Point_3> pts;
   pts.reserve(n);
   for(const Vec3& p : points)
