@@ -56,6 +56,7 @@ int main(int argc, char** argv)
   try
   {
     const auto t0 = std::chrono::steady_clock::now();
+    psr::check_writable(output); // before the work, not after it
     psr::Read_result in = psr::read_point_set(input);
     if(in.points.empty())
       throw psr::File_error("'" + input + "' holds no point");

@@ -24,6 +24,13 @@ check "binary ply output with an exact size" "[ $rc -eq 0 ] && head -c 300 '$dir
 "$tool" "$dir/out.ply" -o "$dir/again.xyz" --quiet --output-size 20000; rc=$?
 check "reads its own ply" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/again.xyz') -eq 20000 ]"
 
+# an output far smaller than the input: resampling by quarters, not one elimination whose neighbourhoods
+# hold every candidate (it took 20 s for one point from 2,000 and grows as the cube)
+for size in 1 10; do
+  timeout 60 "$tool" "$dir/in.xyz" -o "$dir/small.xyz" --output-size $size --quiet; rc=$?
+  check "an output of $size point(s) in a few seconds" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/small.xyz') -eq $size ]"
+done
+
 cut -d' ' -f1-3 "$dir/in.xyz" > "$dir/nonormals.xyz"
 out=$("$tool" "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
 check "estimates normals when the file has none, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'estimated normals'"
@@ -52,6 +59,14 @@ expect_error "zero bins" 2 "$dir/in.xyz" -o "$dir/e4b.xyz" --sr-bins 0
 expect_error "unknown output format" 2 "$dir/in.xyz" -o "$dir/e5.obj"
 expect_error "no output" 2 "$dir/in.xyz"
 expect_error "unwritable output" 1 "$dir/in.xyz" -o "/nonexistent-dir/e6.xyz"
+# the output is checked before the input is read (a run must not fail on it after minutes)
+err=$("$tool" "$dir/in.xyz" -o "/nonexistent-dir/e6.xyz" 2>&1)
+check "an unwritable output is refused before the input is read" "! echo \"\$err\" | grep -q '^read '"
+mkdir -p "$dir/outdir.xyz"
+expect_error "a directory as output" 1 "$dir/in.xyz" -o "$dir/outdir.xyz"
+long=$(printf 'l%.0s' $(seq 1 246)).xyz
+"$tool" "$dir/in.xyz" -o "$dir/$long" --quiet --output-size 100; rc=$?
+check "a 250-character output file name" "[ $rc -eq 0 ] && [ -s '$dir/$long' ] && [ -z \"\$(ls -a '$dir' | grep '\.tmp')\" ]"
 printf '0 0 0 0 0 1\n1 0 0 0 0 1\n' > "$dir/two.xyz"
 expect_error "too few points" 1 "$dir/two.xyz" -o "$dir/e7.xyz"
 : > "$dir/empty.xyz"

@@ -417,7 +417,25 @@ std::string temporary_path(const std::string& path)
   const std::size_t slash = path.find_last_of('/');
   const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  return dir + "." + base + ".tmp" + std::to_string(::getpid());
+  // a file name has at most 255 bytes: a long one is cut (the process id keeps it unique)
+  return dir + "." + base.substr(0, 200) + ".tmp" + std::to_string(::getpid());
+}
+
+void check_writable(const std::string& path)
+{
+  const std::string ext = extension(path);
+  if(ext != ".xyz" && ext != ".ply")
+    throw File_error("cannot write '" + path + "': unknown format '" + ext + "' (expected .xyz or .ply)");
+  struct stat st;
+  if(::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    throw File_error("cannot write '" + path + "': it is a directory");
+  const std::string tmp = temporary_path(path);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if(!out)
+      throw File_error("cannot write '" + path + "': " + std::strerror(errno));
+  }
+  std::remove(tmp.c_str());
 }
 
 void write_point_set(const std::string& path, const Oriented_points& points)

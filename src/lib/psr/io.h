@@ -40,6 +40,10 @@ Read_result read_point_set(std::istream& in, const std::string& ext, const std::
 /// Throws File_error when it cannot be written.
 void write_point_set(const std::string& path, const Oriented_points& points);
 
+/// Throws File_error unless write_point_set() can write `path` (its format, its folder): creates and
+/// removes the temporary file, so that a run does not fail on its output after minutes of work.
+void check_writable(const std::string& path);
+
 /// The temporary path write_point_set() uses for `path` (so that a signal handler can remove it).
 std::string temporary_path(const std::string& path);
 
