@@ -935,6 +935,15 @@ std::vector<Vec3> random_unit_square(int n, unsigned seed)
     pts.emplace_back(U(rng), U(rng), 0);
   return pts;
 }
+/// the smallest distance between two of the points `kept` of `pts` (1 if fewer than two)
+double minimum_distance(const std::vector<Vec3>& pts, const std::vector<std::uint32_t>& kept)
+{
+  double d = 1;
+  for(std::size_t a = 0; a < kept.size(); ++a)
+    for(std::size_t b = a + 1; b < kept.size(); ++b)
+      d = std::min(d, (pts[kept[a]] - pts[kept[b]]).norm());
+  return d;
+}
 } // namespace
 
 TEST(PoissonResampling, ExactCountAndMinimumDistance)
@@ -943,11 +952,7 @@ TEST(PoissonResampling, ExactCountAndMinimumDistance)
   const auto kept = eliminate_samples(pts, 5000, 1., 0.);
   EXPECT_EQ(kept.size(), 5000u);
   // sample elimination spreads the kept points: the minimum distance beats a random subset's by far
-  double dmin = 1;
-  for(std::size_t a = 0; a < kept.size(); ++a)
-    for(std::size_t b = a + 1; b < kept.size(); ++b)
-      dmin = std::min(dmin, (pts[kept[a]] - pts[kept[b]]).norm());
-  EXPECT_GT(dmin, 0.4 * poisson_radius_for_count(1., 5000) * 2);
+  EXPECT_GT(minimum_distance(pts, kept), 0.4 * poisson_radius_for_count(1., 5000) * 2);
 
   const double r = 0.02;
   const auto disk = eliminate_samples(pts, 0, 1., r);
@@ -1042,11 +1047,7 @@ TEST(PoissonResampling, FarBelowTheCandidatesGoesByQuarters)
     ASSERT_LT(kept[k - 1], kept[k]);
   ASSERT_LT(kept.back(), pts.size());
   // spread like a Poisson-disk set of 10 (10 random points have a minimum distance about 0.05)
-  double dmin = 1;
-  for(std::size_t a = 0; a < kept.size(); ++a)
-    for(std::size_t b = a + 1; b < kept.size(); ++b)
-      dmin = std::min(dmin, (pts[kept[a]] - pts[kept[b]]).norm());
-  EXPECT_GT(dmin, 0.4 * poisson_radius_for_count(1., 10) * 2);
+  EXPECT_GT(minimum_distance(pts, kept), 0.4 * poisson_radius_for_count(1., 10) * 2);
   // the caller's stage, once, in order
   ASSERT_FALSE(seen.empty());
   EXPECT_GE(seen.front(), 0.5);
@@ -1059,11 +1060,7 @@ TEST(PoissonResampling, FarBelowTheCandidatesGoesByQuarters)
 #ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
   const auto cgal = eliminate_samples_with_cgal(pts, 10, 1.);
   ASSERT_EQ(cgal.size(), 10u);
-  double cmin = 1;
-  for(std::size_t a = 0; a < cgal.size(); ++a)
-    for(std::size_t b = a + 1; b < cgal.size(); ++b)
-      cmin = std::min(cmin, (pts[cgal[a]] - pts[cgal[b]]).norm());
-  EXPECT_GT(cmin, 0.4 * poisson_radius_for_count(1., 10) * 2);
+  EXPECT_GT(minimum_distance(pts, cgal), 0.4 * poisson_radius_for_count(1., 10) * 2);
 #endif
 }
 

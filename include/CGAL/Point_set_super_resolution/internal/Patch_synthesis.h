@@ -257,22 +257,26 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
   Kernel_parameters chosen;
   chosen.length = spacing;
   const std::size_t stride = std::max<std::size_t>(1, patches.size() / std::max<std::size_t>(1, probes));
-  std::vector<Weighted_sample> samples;
+  // the own samples of the probed patches, gathered once for all the (length, nugget) pairs
+  std::vector<std::vector<Weighted_sample>> probed;
+  for(std::size_t i = 0; i < patches.size(); i += stride)
+  {
+    if(!patches.patch_valid[i])
+      continue;
+    probed.emplace_back();
+    for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
+    {
+      const Patch_point& p = patches.samples[k];
+      probed.back().push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
+    }
+  }
   for(double l : lengths)
     for(double g : nuggets)
     {
       double e = 0;
       std::size_t count = 0;
-      for(std::size_t i = 0; i < patches.size(); i += stride)
+      for(const std::vector<Weighted_sample>& samples : probed)
       {
-        if(!patches.patch_valid[i])
-          continue;
-        samples.clear();
-        for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
-        {
-          const Patch_point& p = patches.samples[k];
-          samples.push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
-        }
         Kernel_heights kh;
         kh.length = l * spacing;
         kh.nugget = g;
