@@ -5,11 +5,13 @@
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
-//                              [--noise PERCENT]
+//                              [--noise PERCENT] [--by-distance]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
 // --mesh adds FILE to the table of every shape.
 // --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
+// --by-distance adds to each table the output's share and RMS error by distance to the nearest input
+// point (where the error is: between the samples, or on them).
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -18,9 +20,11 @@
 
 #include <CGAL/super_resolve_point_set.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <iostream>
@@ -40,6 +44,7 @@ struct Config
   double period_in_spacings = 4; ///< texture period, in input spacings
   double noise = 0.0001;         ///< of the diagonal, in the --shapes and --ablation tables
   std::string shape = "bumpy-sphere";
+  bool by_distance = false;        ///< the error by distance to the nearest input point, in the tables
   std::vector<std::string> meshes; ///< added to the table of every shape
   psr::Qsr_options qsr;            ///< base options of every QSR run (grid sides, radii)
 };
@@ -79,7 +84,40 @@ struct Row
   double seconds = 0;
   double peak_mb = -1;     ///< measured peak resident memory of the run, above what was there before
   double estimate_mb = -1; ///< QSR's own estimate of its peak (its memory guard)
+  /// (share of the output points, RMS distance to the surface) by distance to the nearest input point
+  std::vector<std::pair<double, double>> by_distance;
 };
+
+const double distance_bin = 0.15; ///< in input spacings
+const int distance_bins = 6;      ///< the last one is open
+
+/// Where the error is: the output points by their distance to the nearest input point, in bins of
+/// `distance_bin` input spacings, with their share of the output and their RMS distance to the surface.
+std::vector<std::pair<double, double>> error_by_distance_to_input(const psr::Oriented_points& out, const Case& c)
+{
+  namespace PSRI = CGAL::Point_set_super_resolution::internal;
+  std::vector<psr::Vec3> in;
+  for(const psr::Oriented_point& p : c.input)
+    in.push_back(p.p);
+  const PSRI::Point_index index(in);
+  std::vector<double> se(distance_bins, 0.);
+  std::vector<std::size_t> count(distance_bins, 0);
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  for(const psr::Oriented_point& o : out)
+  {
+    index.knn_query(o.p, 1, nn);
+    const double d = std::sqrt(nn[0].second) / c.spacing;
+    const int b = std::min(distance_bins - 1, static_cast<int>(d / distance_bin));
+    const double e = c.shape->distance(o.p);
+    se[b] += e * e;
+    ++count[b];
+  }
+  std::vector<std::pair<double, double>> bins;
+  for(int b = 0; b < distance_bins; ++b)
+    bins.emplace_back(out.empty() ? 0. : double(count[b]) / double(out.size()),
+                      count[b] ? std::sqrt(se[b] / double(count[b])) : 0.);
+  return bins;
+}
 
 double seconds_since(std::chrono::steady_clock::time_point t0)
 {
@@ -128,6 +166,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
   if(method != "input" && memory.available())
     r.peak_mb = memory.peak_bytes() / 1e6;
   r.m = psr::measure(out, c.truth, [&](const psr::Vec3& q) { return c.shape->distance(q); });
+  if(cfg.by_distance && method != "input")
+    r.by_distance = error_by_distance_to_input(out, c);
   return r;
 }
 
@@ -144,6 +184,25 @@ void print_rows(const std::vector<Row>& rows, double diagonal)
     std::printf("| %s | %.3g | %.3g%% | %.3g | %.3g%% | %.3g | %.1f | %zu | %.2f | %s |\n", r.method.c_str(),
                 r.m.coverage, 100 * r.m.coverage / diagonal, r.m.accuracy, 100 * r.m.accuracy / diagonal, r.m.p99,
                 r.m.mean_normal_error_deg, r.m.size, r.seconds, memory);
+  }
+  if(std::any_of(rows.begin(), rows.end(), [](const Row& r) { return !r.by_distance.empty(); }))
+  {
+    std::printf("\nBy distance to the nearest input point (input spacings): share of the output, RMS accuracy\n\n"
+                "| method |");
+    for(int b = 0; b < distance_bins; ++b)
+      std::printf(b + 1 < distance_bins ? " %.2f-%.2f |" : " %.2f- |", b * distance_bin, (b + 1) * distance_bin);
+    std::printf("\n|---|");
+    for(int b = 0; b < distance_bins; ++b)
+      std::printf("---|");
+    std::printf("\n");
+    for(const Row& r : rows)
+      if(!r.by_distance.empty())
+      {
+        std::printf("| %s |", r.method.c_str());
+        for(const auto& bin : r.by_distance)
+          std::printf(" %.1f%% %.3g |", 100 * bin.first, bin.second);
+        std::printf("\n");
+      }
   }
   std::fflush(stdout);
 }
@@ -500,6 +559,8 @@ int main(int argc, char** argv)
     };
     if(a == "--quick")
       cfg.quick = true;
+    else if(a == "--by-distance")
+      cfg.by_distance = true;
     else if(a == "--table1")
       t1 = true;
     else if(a == "--table2")
