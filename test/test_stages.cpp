@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <new>
 #include <random>
 
@@ -703,6 +704,24 @@ TEST(PatchSynthesis, DISABLED_SimilarPatchesNeverMakeTheKernelFieldWorse)
   EXPECT_LT(e.similar, 1.02 * e.alone);
 }
 
+/// RMS difference between the valid bins of `h` and `f` at their centres; at least one bin in
+/// `min_share` must be valid.
+static double field_rms(const Height_field& h, const std::function<double(double, double)>& f, int min_share)
+{
+  const Grid_geometry& g = h.grid;
+  double e = 0;
+  int n = 0;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+      if(h.valid[a * g.side + b])
+      {
+        e += std::pow(h.height[a * g.side + b] - f(g.centre(a), g.centre(b)), 2);
+        ++n;
+      }
+  EXPECT_GT(n, g.size() / min_share);
+  return n ? std::sqrt(e / n) : std::numeric_limits<double>::infinity();
+}
+
 // The prior mean of kernel_field(): an exact prior is taken, a wrong one (half a period off) is refused
 // and the field is the patch's own.
 TEST(PatchSynthesis, KernelFieldTakesAnExactPriorAndRefusesAWrongOne)
@@ -730,19 +749,7 @@ TEST(PatchSynthesis, KernelFieldTakesAnExactPriorAndRefusesAWrongOne)
   kp.length = 0.25;
   kp.nugget = 1e-3;
   Height_field_workspace ws;
-  auto rms = [&](const Height_field& h) {
-    double e = 0;
-    int n = 0;
-    for(int a = 0; a < g.side; ++a)
-      for(int b = 0; b < g.side; ++b)
-        if(h.valid[a * g.side + b])
-        {
-          e += std::pow(h.height[a * g.side + b] - f(g.centre(a), g.centre(b)), 2);
-          ++n;
-        }
-    EXPECT_GT(n, g.size() / 4);
-    return std::sqrt(e / n);
-  };
+  auto rms = [&](const Height_field& h) { return field_rms(h, f, 4); };
   Height_field alone, with_exact, with_wrong;
   EXPECT_FALSE(kernel_field(own, own.size(), g, kp, false, alone, ws));
   std::vector<Weighted_sample> a = own, b = own;
@@ -755,6 +762,76 @@ TEST(PatchSynthesis, KernelFieldTakesAnExactPriorAndRefusesAWrongOne)
   // amplitude) is above the kernel's own error here (1.6%): the detail is kept either way
   EXPECT_LT(rms(with_exact), 0.04 * 0.1);
   EXPECT_DOUBLE_EQ(rms(with_wrong), rms(alone));
+}
+
+// choose_anisotropy(): on a one-directional detail sampled at about 3 samples per period the kernel is
+// made longer along the ridges, found from the isotropic fit's gradients, and the field is far more
+// accurate; a detail that varies in both directions keeps the isotropic kernel, bit for bit.
+TEST(PatchSynthesis, AnisotropicKernelFollowsTheRidgesOfAOneDirectionalDetail)
+{
+  Grid_geometry g;
+  g.side = 40;
+  g.bin_width = 0.075; // radius 1.5
+  const double lambda = 1., theta = 0.6;
+  auto ridges = [&](double u, double v) {
+    return 0.1 * std::sin(2 * pi * (u * std::cos(theta) + v * std::sin(theta)) / lambda);
+  };
+  auto crate = [&](double u, double v) { return 0.1 * std::cos(2 * pi * u / lambda) * std::cos(2 * pi * v / lambda); };
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-1.7f, 1.7f);
+  std::vector<std::pair<float, float>> at;
+  for(int i = 0; i < 110; ++i) // a spacing of about 0.32: 3 samples per period
+    at.emplace_back(U(rng), U(rng));
+  auto samples = [&](const std::function<double(double, double)>& f) {
+    std::vector<Weighted_sample> out;
+    for(const auto& p : at)
+      out.push_back(Weighted_sample{p.first, p.second, static_cast<float>(f(p.first, p.second)), 1.f});
+    return out;
+  };
+  auto rms = [&](const Height_field& h, const std::function<double(double, double)>& f) { return field_rms(h, f, 2); };
+  Kernel_parameters iso;
+  iso.length = 0.3;
+  iso.nugget = 1e-4;
+  iso.anisotropic = false;
+  Kernel_parameters aniso = iso;
+  aniso.anisotropic = true;
+  Height_field_workspace ws;
+
+  // the direction, from the isotropic fit
+  const std::vector<Weighted_sample> r = samples(ridges);
+  Kernel_heights kh;
+  kh.length = iso.length;
+  kh.nugget = iso.nugget;
+  kh.gather(r, r.size(), 10., [](double, double) { return 0.; });
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  ASSERT_TRUE(kh.factorise(llt) && kh.solve(llt, false));
+  double gu, gv;
+  const double ratio = kh.dominant_direction(1.5, gu, gv);
+  std::printf("ridges: eigenvalue ratio %.3f, direction %.1f degrees (truth %.1f)\n", ratio,
+              std::atan2(gv, gu) * 180 / pi, theta * 180 / pi);
+  EXPECT_LT(ratio, 0.15);
+  EXPECT_GT(std::abs(gu * std::cos(theta) + gv * std::sin(theta)), std::cos(5 * pi / 180));
+
+  Height_field a_iso, a_aniso;
+  kernel_field(r, r.size(), g, iso, false, a_iso, ws);
+  kernel_field(r, r.size(), g, aniso, false, a_aniso, ws);
+  std::printf("ridges: isotropic %.5f, anisotropic %.5f (amplitude 0.1)\n", rms(a_iso, ridges), rms(a_aniso, ridges));
+  EXPECT_LT(rms(a_aniso, ridges), 0.7 * rms(a_iso, ridges));
+
+  // two directions: the gate keeps the isotropic kernel
+  const std::vector<Weighted_sample> c = samples(crate);
+  Kernel_heights kc;
+  kc.length = iso.length;
+  kc.nugget = iso.nugget;
+  kc.gather(c, c.size(), 10., [](double, double) { return 0.; });
+  ASSERT_TRUE(kc.factorise(llt) && kc.solve(llt, false));
+  const double crate_ratio = kc.dominant_direction(1.5, gu, gv);
+  std::printf("egg-crate: eigenvalue ratio %.3f\n", crate_ratio);
+  EXPECT_GT(crate_ratio, 0.15);
+  Height_field c_iso, c_aniso;
+  kernel_field(c, c.size(), g, iso, false, c_iso, ws);
+  kernel_field(c, c.size(), g, aniso, false, c_aniso, ws);
+  EXPECT_EQ(c_iso.height, c_aniso.height);
 }
 
 TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)

@@ -45,6 +45,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.robust = o.robust;
   s.registration = o.registration;
   s.kernel_heights = o.kernel_heights;
+  s.anisotropic_kernel = o.anisotropic_kernel;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

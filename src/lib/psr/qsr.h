@@ -32,8 +32,9 @@ struct Qsr_options
   std::size_t output_size = 0; ///< 0: natural density
   bool robust = true;
   bool registration = true;
-  bool kernel_heights = true; ///< false: local linear heights of all similar patches' samples merged (ablation)
-  int threads = 0;            ///< 0: all cores
+  bool kernel_heights = true;     ///< false: local linear heights of all similar patches' samples merged (ablation)
+  bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic (ablation)
+  int threads = 0;                ///< 0: all cores
   std::function<bool(double)> callback;
   /// sees the intermediate results (the benchmark's --diagnose); does not change the result
   CGAL::Point_set_super_resolution::internal::Stage_observer* observer = nullptr;

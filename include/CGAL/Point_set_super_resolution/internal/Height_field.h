@@ -328,7 +328,19 @@ inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, c
 struct Kernel_heights
 {
   double length = 1, nugget = 1e-4, mean = 0;
+  /// anisotropy: the kernel is `aspect` times longer across (gu, gv), the direction in which the
+  /// detail varies, than along it (1: isotropic)
+  double aspect = 1, gu = 1, gv = 0;
   std::vector<double> u, v, h, w, prior;
+
+  /// the kernel's squared distance, in units of the length, between two samples `(du, dv)` apart
+  double scaled_distance2(double du, double dv) const
+  {
+    if(aspect == 1)
+      return (du * du + dv * dv) / (length * length);
+    const double along = du * gu + dv * gv, across = -du * gv + dv * gu;
+    return (along * along + across * across / (aspect * aspect)) / (length * length);
+  }
   Eigen::MatrixXd K;
   Eigen::VectorXd alpha;
 
@@ -360,16 +372,12 @@ struct Kernel_heights
     const std::size_t m = u.size();
     if(m < 3)
       return false;
-    const double inv2l2 = 1. / (2. * length * length);
     K.resize(m, m);
     for(std::size_t a = 0; a < m; ++a)
     {
       K(a, a) = 1. + nugget / w[a];
       for(std::size_t b = 0; b < a; ++b)
-      {
-        const double du = u[a] - u[b], dv = v[a] - v[b];
-        K(a, b) = K(b, a) = std::exp(-(du * du + dv * dv) * inv2l2);
-      }
+        K(a, b) = K(b, a) = std::exp(-0.5 * scaled_distance2(u[a] - u[b], v[a] - v[b]));
     }
     llt.compute(K);
     return llt.info() == Eigen::Success;
@@ -412,14 +420,65 @@ struct Kernel_heights
   /// The fitted height at (x, y), without the prior (add it when it was used).
   double operator()(double x, double y) const
   {
-    const double inv2l2 = 1. / (2. * length * length);
     double s = mean;
     for(std::size_t k = 0; k < u.size(); ++k)
-    {
-      const double du = x - u[k], dv = y - v[k];
-      s += alpha[k] * std::exp(-(du * du + dv * dv) * inv2l2);
-    }
+      s += alpha[k] * std::exp(-0.5 * scaled_distance2(x - u[k], y - v[k]));
     return s;
+  }
+
+  /// The direction in which the fitted field varies most over the samples within `radius` of the
+  /// origin (the principal axis of its gradients' structure tensor), and how strongly: the ratio of the
+  /// tensor's eigenvalues (small over large; 1 when there is no direction). Of an isotropic fit.
+  double dominant_direction(double radius, double& du_out, double& dv_out) const
+  {
+    double a = 0, b = 0, c = 0;
+    const double inv_l2 = 1. / (length * length);
+    for(std::size_t p = 0; p < u.size(); ++p)
+    {
+      if(u[p] * u[p] + v[p] * v[p] > radius * radius)
+        continue;
+      double gx = 0, gy = 0;
+      for(std::size_t k = 0; k < u.size(); ++k)
+      {
+        const double du = u[p] - u[k], dv = v[p] - v[k];
+        const double e = alpha[k] * std::exp(-0.5 * (du * du + dv * dv) * inv_l2) * inv_l2;
+        gx -= e * du;
+        gy -= e * dv;
+      }
+      a += gx * gx;
+      b += gx * gy;
+      c += gy * gy;
+    }
+    const double tr = a + c, det = a * c - b * b;
+    const double disc = std::sqrt(std::max(0., 0.25 * tr * tr - det));
+    const double big = 0.5 * tr + disc, small = 0.5 * tr - disc;
+    if(!(big > 0))
+    {
+      du_out = 1;
+      dv_out = 0;
+      return 1;
+    }
+    // eigenvector of the largest eigenvalue
+    double ex = b, ey = big - a;
+    if(std::abs(ex) + std::abs(ey) < 1e-300)
+    {
+      ex = big - c;
+      ey = b;
+    }
+    const double len = std::sqrt(ex * ex + ey * ey);
+    if(!(len > 0))
+    {
+      ex = 1;
+      ey = 0;
+    }
+    else
+    {
+      ex /= len;
+      ey /= len;
+    }
+    du_out = ex;
+    dv_out = ey;
+    return std::max(0., small) / big;
   }
 };
 

@@ -147,7 +147,49 @@ struct Kernel_parameters
 {
   double length = 0;
   double nugget = 1e-4;
+  bool anisotropic = true; ///< per patch, a kernel longer along the detail's ridges (choose_anisotropy())
 };
+
+/// Where the fitted field `kh` (isotropic, factorised in `llt`) varies in one clear direction over the
+/// patch (its gradients' structure tensor has an eigenvalue ratio under 0.15: ridges, as of a
+/// one-directional texture), the kernel is made 1.5 to 4 times longer along the ridges, at the aspect
+/// whose leave-one-out error over the samples within `radius` is the smallest (1 included). A ridge is
+/// then predicted from the samples along it, which are far more than those across it: on the
+/// sinusoid-plane at 10,000 points the accuracy went from 0.000627 to 0.000501. The gate keeps
+/// two-directional details isotropic (without it the bumpy sphere lost 22%). Leaves `kh` solved, without
+/// its prior, with its factorisation in `llt`.
+inline void choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius)
+{
+  double gu, gv;
+  if(kh.dominant_direction(radius, gu, gv) > 0.15)
+    return;
+  std::size_t count = 0;
+  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size()), radius, count);
+  double best_aspect = 1;
+  kh.gu = gu;
+  kh.gv = gv;
+  Eigen::LLT<Eigen::MatrixXd> trial;
+  for(double a : {1.5, 2., 3., 4.})
+  {
+    kh.aspect = a;
+    if(!kh.factorise(trial) || !kh.solve(trial, false))
+      continue;
+    std::size_t c = 0;
+    const double e = kh.loo_error(inverse_diagonal(trial, kh.u.size()), radius, c);
+    if(c == count && e < best)
+    {
+      best = e;
+      best_aspect = a;
+    }
+  }
+  kh.aspect = best_aspect;
+  if(!kh.factorise(llt) || !kh.solve(llt, false))
+  {
+    kh.aspect = 1; // cannot happen: the isotropic fit succeeded
+    kh.factorise(llt);
+    kh.solve(llt, false);
+  }
+}
 
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
 /// field of its similar patches' samples `samples[n_own, end)` as prior mean where that predicts its own
@@ -186,6 +228,8 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   Eigen::LLT<Eigen::MatrixXd> llt;
   if(!kh.factorise(llt) || !kh.solve(llt, false))
     return false;
+  if(kp.anisotropic)
+    choose_anisotropy(kh, llt, radius);
   if(robust)
   {
     // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
