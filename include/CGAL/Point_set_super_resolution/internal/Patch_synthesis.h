@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
@@ -180,15 +181,11 @@ inline void choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& l
     {
       best = e;
       best_aspect = a;
+      std::swap(llt, trial); // the best factorisation so far, kept rather than computed again
     }
   }
   kh.aspect = best_aspect;
-  if(!kh.factorise(llt) || !kh.solve(llt, false))
-  {
-    kh.aspect = 1; // cannot happen: the isotropic fit succeeded
-    kh.factorise(llt);
-    kh.solve(llt, false);
-  }
+  kh.solve(llt, false);
 }
 
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
