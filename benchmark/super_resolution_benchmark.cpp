@@ -161,6 +161,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
       o.robust = false;
     else if(method == "QSR (isotropic kernel)")
       o.anisotropic_kernel = false;
+    else if(method == "QSR (no waves)")
+      o.wave_kernel = false;
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -318,7 +320,7 @@ void ablation(const Config& cfg)
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
   print_rows(compare(c,
                      {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
-                      "QSR (least squares)", "QSR (isotropic kernel)", "local fit"},
+                      "QSR (least squares)", "QSR (isotropic kernel)", "QSR (no waves)", "local fit"},
                      cfg, 4 * c.input.size()),
              c.diagonal);
 }

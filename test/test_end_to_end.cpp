@@ -97,19 +97,25 @@ TEST(EndToEnd, DISABLED_SimilarPatchesImproveOnThePatchAloneAtTheSameGrid)
   EXPECT_LT(w.qsr.accuracy, a.qsr.accuracy);
 }
 
-// The anisotropic kernel (choose_anisotropy()): on a one-directional texture it is measured to be 20% more
-// accurate (sinusoid-plane, 10,000 points, 4 spacings per period: 0.000501 against 0.000627); on a
-// two-directional one it must change nothing measurable.
-TEST(EndToEnd, AnisotropicKernelWinsOnRidgesAndCostsNothingElsewhere)
+// The shapes of the kernel: the anisotropic one (choose_anisotropy()) on a one-directional texture is
+// measured to be 20% more accurate (sinusoid-plane, 10,000 points, 4 spacings per period: 0.000501
+// against 0.000627), the waves (choose_waves()) on a two-directional one 31% (knurled torus: 0.00104
+// against 0.0015); each must change nothing measurable where it does not apply.
+TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
 {
   psr::Qsr_options iso;
   iso.anisotropic_kernel = false;
+  psr::Qsr_options no_waves;
+  no_waves.wave_kernel = false;
   const Outcome ridges = evaluate("sinusoid-plane", 5000, 4.);
   const Outcome ridges_iso = evaluate("sinusoid-plane", 5000, 4., iso);
   EXPECT_LT(ridges.qsr.accuracy, 0.9 * ridges_iso.qsr.accuracy);
   EXPECT_LT(ridges.qsr.coverage, 1.02 * ridges_iso.qsr.coverage);
-  const Outcome crate = evaluate("bumpy-sphere", 5000, 4.);
-  const Outcome crate_iso = evaluate("bumpy-sphere", 5000, 4., iso);
+  const Outcome crate = evaluate("knurled-torus", 5000, 4.);
+  const Outcome crate_no_waves = evaluate("knurled-torus", 5000, 4., no_waves);
+  const Outcome crate_iso = evaluate("knurled-torus", 5000, 4., iso);
+  EXPECT_LT(crate.qsr.accuracy, 0.85 * crate_no_waves.qsr.accuracy);
+  EXPECT_LT(crate.qsr.coverage, 1.02 * crate_no_waves.qsr.coverage);
   EXPECT_LT(crate.qsr.accuracy, 1.03 * crate_iso.qsr.accuracy);
 }
 
@@ -118,6 +124,10 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
   // no texture: super-resolution must not hallucinate detail
   const Outcome o = evaluate("smooth-torus", 4000, 4.);
   EXPECT_LT(o.qsr.coverage, o.input.coverage);
+  // nor take its noise for waves
+  psr::Qsr_options no_waves;
+  no_waves.wave_kernel = false;
+  EXPECT_LT(o.qsr.accuracy, 1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
   EXPECT_LT(o.qsr.accuracy, 1.5 * o.local_fit.accuracy);
   EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99);
 }

@@ -834,6 +834,84 @@ TEST(PatchSynthesis, AnisotropicKernelFollowsTheRidgesOfAOneDirectionalDetail)
   EXPECT_EQ(c_iso.height, c_aniso.height);
 }
 
+// The waves of a two-directional periodic detail (find_plane_waves(), choose_waves()): found with their
+// wave vectors, they fill the holes of an irregular sampling that a Gaussian kernel bridges with
+// bumps; on noise over a smooth surface none is taken, and the field is the one without them.
+TEST(PatchSynthesis, WavesOfATwoDirectionalDetailAreFoundAndFillTheHoles)
+{
+  Grid_geometry g;
+  g.side = 40;
+  g.bin_width = 0.075; // radius 1.5
+  const double lambda = 1.2, k = 2 * pi / lambda;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> U(-1.7f, 1.7f);
+  std::normal_distribution<double> noise(0., 0.001);
+  std::vector<std::pair<float, float>> at;
+  for(int i = 0; i < 110; ++i) // a spacing of about 0.32: 3.7 samples per period
+    at.emplace_back(U(rng), U(rng));
+  auto samples = [&](const std::function<double(double, double)>& f) {
+    std::vector<Weighted_sample> out;
+    for(const auto& p : at)
+      out.push_back(Weighted_sample{p.first, p.second, static_cast<float>(f(p.first, p.second) + noise(rng)), 1.f});
+    return out;
+  };
+  auto rms = [&](const Height_field& h, const std::function<double(double, double)>& f) { return field_rms(h, f, 3); };
+  // an egg-crate: the waves (k, k) and (k, -k), turned by 0.4 radians
+  const double c = std::cos(0.4), s = std::sin(0.4);
+  auto crate = [&](double u, double v) { return 0.1 * std::sin(k * (c * u + s * v)) * std::sin(k * (-s * u + c * v)); };
+  const std::vector<Weighted_sample> e = samples(crate);
+  Kernel_heights kh;
+  kh.length = 0.3;
+  kh.nugget = 1e-3;
+  kh.gather(e, e.size(), 1.7, [](double, double) { return 0.; });
+  std::vector<std::pair<std::vector<Plane_wave>, double>> steps;
+  find_plane_waves(kh, 1.7, 0.32, 4, 0., steps);
+  ASSERT_GE(steps.size(), 2u);
+  for(int q = 0; q < 2; ++q)
+  {
+    const Plane_wave& w = steps[1].first[q];
+    // (k, k) and (k, -k) turned, up to sign
+    const double a = w.phase[0] * c + w.phase[1] * s, b = -w.phase[0] * s + w.phase[1] * c;
+    std::printf("wave %d: (%.3f, %.3f) in the texture's axes, |a| and |b| should be %.3f; variance %.5f\n", q, a, b, k,
+                w.power);
+    EXPECT_NEAR(std::abs(a), k, 0.03 * k);
+    EXPECT_NEAR(std::abs(b), k, 0.03 * k);
+    EXPECT_NEAR(w.power, 0.5 * 0.05 * 0.05, 0.2 * 0.5 * 0.05 * 0.05); // amplitude 0.05 each
+  }
+
+  // the fine field, with and without the waves, on the same detail chirped as a curved patch bends it
+  auto chirped = [&](double u, double v) {
+    return 0.1 * std::sin(k * (1 + 0.04 * v) * (c * u + s * v)) * std::sin(k * (-s * u + c * v));
+  };
+  const std::vector<Weighted_sample> ch = samples(chirped);
+  Kernel_parameters plain;
+  plain.length = 0.3;
+  plain.nugget = 1e-3;
+  plain.spacing = 0.32;
+  plain.waves = false;
+  Kernel_parameters waves = plain;
+  waves.waves = true;
+  Height_field_workspace ws;
+  Height_field f_plain, f_waves;
+  kernel_field(ch, ch.size(), g, plain, false, f_plain, ws);
+  kernel_field(ch, ch.size(), g, waves, false, f_waves, ws);
+  std::printf("chirped egg-crate: without waves %.5f, with %.5f (amplitude 0.1)\n", rms(f_plain, chirped),
+              rms(f_waves, chirped));
+  EXPECT_LT(rms(f_waves, chirped), 0.4 * rms(f_plain, chirped));
+
+  // noise over a smooth bump: no wave passes the noise floor of the nugget, the field is unchanged
+  plain.nugget = waves.nugget = 1.;
+  auto bump = [&](double u, double v) { return 0.02 * std::exp(-(u * u + v * v)); };
+  std::normal_distribution<double> strong(0., 0.01);
+  std::vector<Weighted_sample> nb = samples(bump);
+  for(Weighted_sample& w : nb)
+    w.h += static_cast<float>(strong(rng));
+  Height_field n_plain, n_waves;
+  kernel_field(nb, nb.size(), g, plain, false, n_plain, ws);
+  kernel_field(nb, nb.size(), g, waves, false, n_waves, ws);
+  EXPECT_EQ(n_plain.height, n_waves.height);
+}
+
 TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)
 {
   // registered onto the true residue, the samples of similar patches land where the query's surface is

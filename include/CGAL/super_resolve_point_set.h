@@ -68,6 +68,7 @@ struct Settings
   bool registration = true;
   bool kernel_heights = true;     // fine fields by kernel regression (else local linear, similar patches merged)
   bool anisotropic_kernel = true; // the kernel longer along one-directional detail (ablation: false)
+  bool wave_kernel = true;        // the waves of a periodic detail in the kernel (ablation: false)
   Kernel_parameters kernel;       // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
@@ -379,6 +380,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   if(s.kernel_heights)
     s.kernel = choose_kernel(patches, s.patch_radius, spacing, 150);
   s.kernel.anisotropic = s.anisotropic_kernel;
+  s.kernel.waves = s.wave_kernel;
   report.kernel_length = s.kernel.length;
   report.kernel_nugget = s.kernel.length > 0 ? s.kernel.nugget : 0.;
   if(s.observer)

@@ -46,6 +46,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.registration = o.registration;
   s.kernel_heights = o.kernel_heights;
   s.anisotropic_kernel = o.anisotropic_kernel;
+  s.wave_kernel = o.wave_kernel;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -331,7 +332,19 @@ struct Kernel_heights
   /// anisotropy: the kernel is `aspect` times longer across (gu, gv), the direction in which the
   /// detail varies, than along it (1: isotropic)
   double aspect = 1, gu = 1, gv = 0;
+  /// waves of the detail: the kernel adds `sum_q wave_var[q] cos(phi_q(x) - phi_q(y))` (the covariance
+  /// of a sum of sinusoids of random phases), `phi_q(x) = a u + b v + (c u^2 + 2 d u v + e v^2) / 2`
+  /// with `(a, b, c, d, e) = wave_phase[q]`: plane waves chirped to second order, as the curvature and
+  /// the patch's coordinates bend them
+  std::vector<std::array<double, 5>> wave_phase;
+  std::vector<double> wave_var;
+  static double phase(const std::array<double, 5>& p, double x, double y)
+  {
+    return p[0] * x + p[1] * y + 0.5 * (p[2] * x * x + p[4] * y * y) + p[3] * x * y;
+  }
   std::vector<double> u, v, h, w, prior;
+  std::vector<double> wave_cs;   ///< per sample and wave, cos then sin of w_q . x_k
+  std::vector<double> wave_coef; ///< per wave, sum_k alpha_k cos and sin of w_q . x_k (after solve())
 
   /// the kernel's squared distance, in units of the length, between two samples `(du, dv)` apart
   double scaled_distance2(double du, double dv) const
@@ -379,6 +392,32 @@ struct Kernel_heights
       for(std::size_t b = 0; b < a; ++b)
         K(a, b) = K(b, a) = std::exp(-0.5 * scaled_distance2(u[a] - u[b], v[a] - v[b]));
     }
+    const std::size_t nw = wave_phase.size();
+    if(nw > 0)
+    {
+      wave_cs.resize(2 * nw * m);
+      for(std::size_t a = 0; a < m; ++a)
+        for(std::size_t q = 0; q < nw; ++q)
+        {
+          const double ph = phase(wave_phase[q], u[a], v[a]);
+          wave_cs[2 * (a * nw + q)] = std::cos(ph);
+          wave_cs[2 * (a * nw + q) + 1] = std::sin(ph);
+        }
+      for(std::size_t a = 0; a < m; ++a)
+        for(std::size_t b = 0; b <= a; ++b)
+        {
+          double s = 0;
+          for(std::size_t q = 0; q < nw; ++q)
+          {
+            const double* ca = &wave_cs[2 * (a * nw + q)];
+            const double* cb = &wave_cs[2 * (b * nw + q)];
+            s += wave_var[q] * (ca[0] * cb[0] + ca[1] * cb[1]);
+          }
+          K(a, b) += s;
+          if(b != a)
+            K(b, a) += s;
+        }
+    }
     llt.compute(K);
     return llt.info() == Eigen::Success;
   }
@@ -398,6 +437,14 @@ struct Kernel_heights
     for(std::size_t k = 0; k < m; ++k)
       y[k] = h[k] - (use_prior ? prior[k] : 0.) - mean;
     alpha = llt.solve(y);
+    const std::size_t nw = wave_phase.size();
+    wave_coef.assign(2 * nw, 0.);
+    for(std::size_t k = 0; k < m && nw > 0; ++k)
+      for(std::size_t q = 0; q < nw; ++q)
+      {
+        wave_coef[2 * q] += alpha[k] * wave_cs[2 * (k * nw + q)];
+        wave_coef[2 * q + 1] += alpha[k] * wave_cs[2 * (k * nw + q) + 1];
+      }
     return alpha.allFinite();
   }
 
@@ -423,6 +470,11 @@ struct Kernel_heights
     double s = mean;
     for(std::size_t k = 0; k < u.size(); ++k)
       s += alpha[k] * std::exp(-0.5 * scaled_distance2(x - u[k], y - v[k]));
+    for(std::size_t q = 0; q < wave_phase.size(); ++q)
+    {
+      const double ph = phase(wave_phase[q], x, y);
+      s += wave_var[q] * (std::cos(ph) * wave_coef[2 * q] + std::sin(ph) * wave_coef[2 * q + 1]);
+    }
     return s;
   }
 

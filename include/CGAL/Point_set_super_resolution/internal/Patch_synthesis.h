@@ -14,7 +14,9 @@
 
 #include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
 
+#include <array>
 #include <cmath>
+#include <complex>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -149,7 +151,26 @@ struct Kernel_parameters
   double length = 0;
   double nugget = 1e-4;
   bool anisotropic = true; ///< per patch, a kernel longer along the detail's ridges (choose_anisotropy())
+  bool waves = true;       ///< per patch, the plane waves of a periodic detail in the kernel (choose_waves())
+  double spacing = 0;      ///< the input's average spacing (the band of the waves)
 };
+
+/// Factorises and solves `kh` as it is set, into `trial`; if its leave-one-out error over the samples
+/// within `radius` (the same `count` of them) is under `best`, that becomes `best` and the factorisation
+/// goes to `llt` (kept rather than computed again). Returns whether it did.
+inline bool kernel_is_better(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, Eigen::LLT<Eigen::MatrixXd>& trial,
+                             double radius, std::size_t count, double& best)
+{
+  if(!kh.factorise(trial) || !kh.solve(trial, false))
+    return false;
+  std::size_t c = 0;
+  const double e = kh.loo_error(inverse_diagonal(trial, kh.u.size()), radius, c);
+  if(c != count || !(e < best))
+    return false;
+  best = e;
+  std::swap(llt, trial);
+  return true;
+}
 
 /// Where the fitted field `kh` (isotropic, factorised in `llt`) varies in one clear direction over the
 /// patch (its gradients' structure tensor has an eigenvalue ratio under 0.15: ridges, as of a
@@ -158,12 +179,13 @@ struct Kernel_parameters
 /// then predicted from the samples along it, which are far more than those across it: on the
 /// sinusoid-plane at 10,000 points the accuracy went from 0.000627 to 0.000501. The gate keeps
 /// two-directional details isotropic (without it the bumpy sphere lost 22%). Leaves `kh` solved, without
-/// its prior, with its factorisation in `llt`.
-inline void choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius)
+/// its prior, with its factorisation in `llt`. Returns the eigenvalue ratio.
+inline double choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius)
 {
   double gu, gv;
-  if(kh.dominant_direction(radius, gu, gv) > 0.15)
-    return;
+  const double ratio = kh.dominant_direction(radius, gu, gv);
+  if(ratio > 0.15)
+    return ratio;
   std::size_t count = 0;
   double best = kh.loo_error(inverse_diagonal(llt, kh.u.size()), radius, count);
   double best_aspect = 1;
@@ -173,19 +195,266 @@ inline void choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& l
   for(double a : {1.5, 2., 3., 4.})
   {
     kh.aspect = a;
-    if(!kh.factorise(trial) || !kh.solve(trial, false))
-      continue;
-    std::size_t c = 0;
-    const double e = kh.loo_error(inverse_diagonal(trial, kh.u.size()), radius, c);
-    if(c == count && e < best)
-    {
-      best = e;
+    if(kernel_is_better(kh, llt, trial, radius, count, best))
       best_aspect = a;
-      std::swap(llt, trial); // the best factorisation so far, kept rather than computed again
-    }
   }
   kh.aspect = best_aspect;
   kh.solve(llt, false);
+  return ratio;
+}
+
+/// A wave of the detail found in the samples of a patch.
+struct Plane_wave
+{
+  std::array<double, 5> phase{}; ///< Kernel_heights::phase(): the wave vector, then its chirp
+  double power = 0;              ///< the wave's variance (its squared amplitude over 2)
+};
+
+/// The waves of a periodic detail in the samples of `kh`, found greedily (a matching pursuit): each is
+/// the peak of the tapered periodogram of what a quadratic polynomial and the waves found so far leave,
+/// between 1.8 and 8 `spacing`s of period, then all of them (amplitudes, wave vectors and chirps) and the
+/// polynomial are refined together by Levenberg-Marquardt on the samples' heights. A wave is kept when
+/// it leaves under 0.7 of the residual before it and its variance exceeds `noise_floor`; at most
+/// `max_waves`. `extent` bounds the samples (the taper is a Gaussian of 0.6 of it). `steps[q]` is the
+/// set after the `q+1`-th wave and the residual variance it leaves (the sets are nested, each refined).
+inline void find_plane_waves(const Kernel_heights& kh, double extent, double spacing, int max_waves, double noise_floor,
+                             std::vector<std::pair<std::vector<Plane_wave>, double>>& steps)
+{
+  steps.clear();
+  const std::size_t n = kh.u.size();
+  if(n < 12 || !(spacing > 0) || !(extent > 0))
+    return;
+  const double pi = 3.14159265358979323846;
+  const std::size_t np0 = 6; // 1, u, v, u^2, uv, v^2
+  std::vector<double> t(n), y(n), r(n), sq(n);
+  const double st = 0.6 * extent, inv2 = 1. / (2. * st * st);
+  double sw = 0;
+  for(std::size_t j = 0; j < n; ++j)
+  {
+    t[j] = kh.w[j] * std::exp(-(kh.u[j] * kh.u[j] + kh.v[j] * kh.v[j]) * inv2);
+    sq[j] = std::sqrt(t[j]);
+    sw += t[j];
+    y[j] = kh.h[j];
+  }
+  if(!(sw > 0))
+    return;
+  std::vector<Plane_wave> waves;
+  // the weighted residuals of the model (polynomial, then amplitudes a, b and phase of each wave) and,
+  // when J is given, their Jacobian
+  auto residuals = [&](const Eigen::VectorXd& prm, Eigen::VectorXd& res, Eigen::MatrixXd* J) {
+    const std::size_t nw = waves.size();
+    res.resize(n);
+    if(J)
+      J->resize(n, np0 + 7 * nw);
+    for(std::size_t j = 0; j < n; ++j)
+    {
+      const double x = kh.u[j], z = kh.v[j], xs = x / extent, zs = z / extent;
+      const double basis[6] = {1., xs, zs, xs * xs, xs * zs, zs * zs};
+      double m = 0;
+      for(std::size_t e = 0; e < np0; ++e)
+      {
+        m += prm[e] * basis[e];
+        if(J)
+          (*J)(j, e) = sq[j] * basis[e];
+      }
+      for(std::size_t k = 0; k < nw; ++k)
+      {
+        const std::size_t o = np0 + 7 * k;
+        const double* p = &prm[o + 2];
+        const double ph = p[0] * x + p[1] * z + 0.5 * (p[2] * x * x + p[4] * z * z) + p[3] * x * z;
+        const double cs = std::cos(ph), sn = std::sin(ph);
+        m += prm[o] * cs + prm[o + 1] * sn;
+        if(J)
+        {
+          const double d = sq[j] * (-prm[o] * sn + prm[o + 1] * cs);
+          (*J)(j, o) = sq[j] * cs;
+          (*J)(j, o + 1) = sq[j] * sn;
+          (*J)(j, o + 2) = d * x;
+          (*J)(j, o + 3) = d * z;
+          (*J)(j, o + 4) = d * 0.5 * x * x;
+          (*J)(j, o + 5) = d * x * z;
+          (*J)(j, o + 6) = d * 0.5 * z * z;
+        }
+      }
+      res[j] = sq[j] * (y[j] - m);
+    }
+  };
+  // the linear parameters (polynomial and amplitudes) for the current phases
+  auto solve_linear = [&](Eigen::VectorXd& prm) {
+    Eigen::VectorXd res;
+    Eigen::MatrixXd J;
+    residuals(prm, res, &J);
+    std::vector<std::size_t> lin;
+    for(std::size_t e = 0; e < np0; ++e)
+      lin.push_back(e);
+    for(std::size_t k = 0; k < waves.size(); ++k)
+    {
+      lin.push_back(np0 + 7 * k);
+      lin.push_back(np0 + 7 * k + 1);
+    }
+    Eigen::MatrixXd A(n, lin.size());
+    for(std::size_t i = 0; i < lin.size(); ++i)
+      A.col(i) = J.col(lin[i]);
+    const Eigen::VectorXd x = A.colPivHouseholderQr().solve(res);
+    for(std::size_t i = 0; i < lin.size(); ++i)
+      prm[lin[i]] += x[i];
+  };
+  Eigen::VectorXd prm = Eigen::VectorXd::Zero(np0);
+  solve_linear(prm);
+  Eigen::VectorXd res;
+  residuals(prm, res, nullptr);
+  double rss = res.squaredNorm();
+  for(std::size_t j = 0; j < n; ++j)
+    r[j] = res[j] / sq[j];
+  // the periodogram on a grid of the half plane of wave vectors, twice as fine as the window resolves
+  const double kmin = 2. * pi / (8. * spacing), kmax = 2. * pi / (1.8 * spacing);
+  const double dk = pi / (2. * extent);
+  const int nk = static_cast<int>(std::ceil(kmax / dk)), nx = 2 * nk + 1;
+  std::vector<std::complex<double>> F(nx * (nk + 1)), px(nx), py(nk + 1);
+  for(int q = 0; q < max_waves; ++q)
+  {
+    std::fill(F.begin(), F.end(), std::complex<double>(0, 0));
+    for(std::size_t j = 0; j < n; ++j)
+    {
+      const std::complex<double> ex(std::cos(dk * kh.u[j]), -std::sin(dk * kh.u[j]));
+      const std::complex<double> ey(std::cos(dk * kh.v[j]), -std::sin(dk * kh.v[j]));
+      px[nk] = t[j] * r[j];
+      for(int i = 1; i <= nk; ++i)
+      {
+        px[nk + i] = px[nk + i - 1] * ex;
+        px[nk - i] = px[nk - i + 1] * std::conj(ex);
+      }
+      py[0] = 1;
+      for(int i = 1; i <= nk; ++i)
+        py[i] = py[i - 1] * ey;
+      for(int b = 0; b <= nk; ++b)
+        for(int a = 0; a < nx; ++a)
+          F[b * nx + a] += px[a] * py[b];
+    }
+    double best = -1, ba = 0, bb = 0;
+    for(int b = 0; b <= nk; ++b)
+      for(int a = 0; a < nx; ++a)
+      {
+        const double ka = (a - nk) * dk, kb = b * dk, k = std::sqrt(ka * ka + kb * kb);
+        if(k < kmin || k > kmax || (b == 0 && a < nk))
+          continue;
+        if(std::norm(F[b * nx + a]) > best)
+        {
+          best = std::norm(F[b * nx + a]);
+          ba = ka;
+          bb = kb;
+        }
+      }
+    if(!(best > 0))
+      break;
+    Eigen::VectorXd next(np0 + 7 * (waves.size() + 1));
+    next.head(prm.size()) = prm;
+    next.tail(7).setZero();
+    next[prm.size() + 2] = ba;
+    next[prm.size() + 3] = bb;
+    waves.emplace_back();
+    solve_linear(next);
+    // Levenberg-Marquardt on all the parameters
+    Eigen::MatrixXd J;
+    residuals(next, res, &J);
+    double cost = res.squaredNorm(), lambda = 1e-3;
+    for(int it = 0; it < 8; ++it)
+    {
+      const Eigen::MatrixXd JtJ = J.transpose() * J;
+      const Eigen::VectorXd g = J.transpose() * res;
+      bool improved = false;
+      for(int tries = 0; tries < 5 && !improved; ++tries)
+      {
+        Eigen::MatrixXd M = JtJ;
+        for(Eigen::Index i = 0; i < M.rows(); ++i)
+          M(i, i) += lambda * JtJ(i, i) + 1e-12 * (JtJ(i, i) + 1.);
+        const Eigen::VectorXd trial = next + M.ldlt().solve(g);
+        Eigen::VectorXd r2;
+        residuals(trial, r2, nullptr);
+        const double c2 = r2.squaredNorm();
+        if(c2 < cost)
+        {
+          improved = true;
+          lambda = std::max(1e-7, 0.3 * lambda);
+          const bool converged = cost - c2 < 1e-8 * cost;
+          next = trial;
+          cost = c2;
+          residuals(next, res, &J);
+          if(converged)
+            it = 8;
+        }
+        else
+          lambda *= 10.;
+      }
+      if(!improved)
+        break;
+    }
+    for(std::size_t k = 0; k < waves.size(); ++k)
+    {
+      const std::size_t o = np0 + 7 * k;
+      for(int e = 0; e < 5; ++e)
+        waves[k].phase[e] = next[o + 2 + e];
+      waves[k].power = 0.5 * (next[o] * next[o] + next[o + 1] * next[o + 1]);
+    }
+    if(!(cost < 0.7 * rss) || !(waves.back().power > noise_floor) || !next.allFinite())
+      break;
+    prm = next;
+    rss = cost;
+    for(std::size_t j = 0; j < n; ++j)
+      r[j] = res[j] / sq[j];
+    steps.emplace_back(waves, rss / sw);
+  }
+}
+
+/// Where the detail of the patch is periodic, the kernel of `kh` gets the covariance of its waves
+/// (find_plane_waves(), each with its variance over the variance the waves leave, in [0.1, 1000]): of the
+/// nested sets found (none included), the one whose leave-one-out error over the samples within
+/// `radius` is the smallest. A wave's variance must exceed 4 times the noise the kernel's nugget stands
+/// for, so that noise on a smooth surface is not taken for a texture. Leaves `kh` solved, without its
+/// prior, with its factorisation in `llt`. Returns the number of waves kept.
+inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius, double extent,
+                                double spacing)
+{
+  double variance = 0, sw = 0, mean = 0;
+  for(std::size_t j = 0; j < kh.u.size(); ++j)
+  {
+    sw += kh.w[j];
+    mean += kh.w[j] * kh.h[j];
+  }
+  mean /= sw;
+  for(std::size_t j = 0; j < kh.u.size(); ++j)
+    variance += kh.w[j] * (kh.h[j] - mean) * (kh.h[j] - mean);
+  variance /= sw;
+  std::vector<std::pair<std::vector<Plane_wave>, double>> steps;
+  find_plane_waves(kh, extent, spacing, 4, 4. * kh.nugget / (1. + kh.nugget) * variance, steps);
+  if(steps.empty())
+    return 0;
+  auto set_waves = [&](std::size_t q) {
+    kh.wave_phase.clear();
+    kh.wave_var.clear();
+    if(q == 0)
+      return;
+    for(const Plane_wave& pw : steps[q - 1].first)
+    {
+      kh.wave_phase.push_back(pw.phase);
+      kh.wave_var.push_back(std::min(1e3, std::max(0.1, pw.power / std::max(steps[q - 1].second, 1e-300))));
+    }
+  };
+  std::size_t count = 0;
+  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size()), radius, count);
+  std::size_t chosen = 0;
+  Eigen::LLT<Eigen::MatrixXd> trial;
+  for(std::size_t q = 1; q <= steps.size(); ++q)
+  {
+    set_waves(q);
+    if(kernel_is_better(kh, llt, trial, radius, count, best))
+      chosen = q;
+  }
+  set_waves(chosen);
+  if(chosen != steps.size())
+    kh.factorise(llt); // the per-sample cosines of the chosen set (the factorisation is the same)
+  kh.solve(llt, false);
+  return chosen;
 }
 
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
@@ -225,8 +494,10 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   Eigen::LLT<Eigen::MatrixXd> llt;
   if(!kh.factorise(llt) || !kh.solve(llt, false))
     return false;
-  if(kp.anisotropic)
-    choose_anisotropy(kh, llt, radius);
+  // ridges (one direction) take the anisotropic kernel, other details their waves
+  const double ratio = kp.anisotropic ? choose_anisotropy(kh, llt, radius) : 1.;
+  if(kp.waves && kp.spacing > 0 && ratio > 0.15)
+    choose_waves(kh, llt, radius, radius + 2. * kp.length, kp.spacing);
   if(robust)
   {
     // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
@@ -297,6 +568,7 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
   double best = std::numeric_limits<double>::infinity();
   Kernel_parameters chosen;
   chosen.length = spacing;
+  chosen.spacing = spacing;
   const std::size_t stride = std::max<std::size_t>(1, patches.size() / std::max<std::size_t>(1, probes));
   // the own samples of the probed patches, gathered once for all the (length, nugget) pairs
   std::vector<std::vector<Weighted_sample>> probed;
