@@ -3,6 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_SANITIZE=ON -DPSR_BUILD_BENCHMARK=OFF \
+  -DPSR_END_TO_END_TIMEOUT=900 \
   > build-sanitize.log 2>&1 || { cat build-sanitize.log; exit 1; }
 echo "building the sanitizer build (log in build-sanitize.log)"
 cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end test_evaluation \

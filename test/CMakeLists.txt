@@ -9,7 +9,9 @@ gtest_discover_tests(test_stages DISCOVERY_TIMEOUT 60)
 add_executable(test_end_to_end test_end_to_end.cpp test_interface.cpp)
 target_link_libraries(test_end_to_end PRIVATE Point_set_super_resolution psr_support GTest::gtest_main)
 target_compile_definitions(test_end_to_end PRIVATE PSR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(test_end_to_end DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# the sanitizer build runs 3 to 10 times slower (scripts/sanitize.sh raises this)
+set(PSR_END_TO_END_TIMEOUT 300 CACHE STRING "Timeout of each test of test_end_to_end, in seconds")
+gtest_discover_tests(test_end_to_end DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${PSR_END_TO_END_TIMEOUT})
 
 add_test(NAME tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool_test.sh $<TARGET_FILE:super_resolve>
                                 $<TARGET_FILE:generate_shape>)
