@@ -379,6 +379,20 @@ struct Kernel_heights
     return u.size();
   }
 
+  /// The cosines and sines of the waves' phases at the gathered samples (`wave_cs`).
+  void wave_cosines()
+  {
+    const std::size_t m = u.size(), nw = wave_phase.size();
+    wave_cs.resize(2 * nw * m);
+    for(std::size_t a = 0; a < m; ++a)
+      for(std::size_t q = 0; q < nw; ++q)
+      {
+        const double ph = phase(wave_phase[q], u[a], v[a]);
+        wave_cs[2 * (a * nw + q)] = std::cos(ph);
+        wave_cs[2 * (a * nw + q) + 1] = std::sin(ph);
+      }
+  }
+
   /// Factorises the kernel matrix of the gathered samples; false if it fails or fewer than 3.
   bool factorise(Eigen::LLT<Eigen::MatrixXd>& llt)
   {
@@ -395,14 +409,7 @@ struct Kernel_heights
     const std::size_t nw = wave_phase.size();
     if(nw > 0)
     {
-      wave_cs.resize(2 * nw * m);
-      for(std::size_t a = 0; a < m; ++a)
-        for(std::size_t q = 0; q < nw; ++q)
-        {
-          const double ph = phase(wave_phase[q], u[a], v[a]);
-          wave_cs[2 * (a * nw + q)] = std::cos(ph);
-          wave_cs[2 * (a * nw + q) + 1] = std::sin(ph);
-        }
+      wave_cosines();
       for(std::size_t a = 0; a < m; ++a)
         for(std::size_t b = 0; b <= a; ++b)
         {

@@ -452,7 +452,7 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
   }
   set_waves(chosen);
   if(chosen != steps.size())
-    kh.factorise(llt); // the per-sample cosines of the chosen set (the factorisation is the same)
+    kh.wave_cosines(); // of the chosen set, whose factorisation llt holds
   kh.solve(llt, false);
   return chosen;
 }
