@@ -10,6 +10,9 @@ cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end 
   >> build-sanitize.log 2>&1 || { tail -n 50 build-sanitize.log; exit 1; }
 cd build-sanitize
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-# everything but the long end-to-end comparisons and the memory measurements (ASan changes them), which
-# the normal build runs
-ctest --output-on-failure -j 2 --timeout 900 -E "TexturedTorus|EndToEnd|PeakMemory|^tool$|example|benchmark|table2"
+# everything but the long end-to-end comparisons, the memory measurements (ASan changes them) and the
+# two pipeline tests that run the same 2-directional scan four and five times (300 to 365 s each under
+# the sanitizers, the same code paths as the shorter interface and robustness tests), which the normal
+# build runs
+ctest --output-on-failure -j 2 --timeout 900 \
+  -E "TexturedTorus|EndToEnd|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale"
