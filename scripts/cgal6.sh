@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the package and runs the test suite (less its longest comparisons) against the newest CGAL
-# that Debian carries (its unstable suite: CGAL 6.2 when this was written) as well as Debian 12's CGAL 5.5, so that users of
-# CGAL 6 get a package that compiles, and the CGAL >= 6.1 branch (CGAL::poisson_eliminate) is tested.
+# that Debian carries (its unstable suite: CGAL 6.2 when this was written) as well as Debian 12's
+# CGAL 5.5, so that users of CGAL 6 get a package that compiles, and the CGAL >= 6.1 branch
+# (CGAL::poisson_eliminate) is tested.
 #
 # Nothing is installed on the system: Debian unstable's libcgal-dev (header-only) is downloaded with
 # apt into build-cgal6/, from the mirror this machine's apt already uses, and unpacked there; Boost,
