@@ -127,11 +127,35 @@ TEST(Interface, ReportAndOrientedOutput)
   EXPECT_GT(report.patch_radius, 0);
   EXPECT_GE(report.number_of_super_resolution_bins, report.number_of_low_resolution_bins);
   EXPECT_FALSE(report.cancelled);
+  // a clean detail: least-squares frames (its residual is under 0.3 spacings)
+  EXPECT_GT(report.median_frame_residual, 0.);
+  EXPECT_LT(report.median_frame_residual, 0.3);
+  EXPECT_TRUE(report.robust);
+  EXPECT_FALSE(report.robust_frames);
   for(const PN& p : out)
   {
     const K::Vector_3 radial = p.first - CGAL::ORIGIN;
     ASSERT_GT(p.second * radial, 0.5 * std::sqrt(radial.squared_length())) << "normal not oriented outwards";
     ASSERT_NEAR(std::sqrt(radial.squared_length()), 1., 0.05);
+  }
+}
+
+// Heavy noise (0.8 spacings along the normals): L1 frames, unless `robust` is off.
+TEST(Interface, FramesAreL1UnderHeavyNoiseOnly)
+{
+  const std::size_t n = 1500;
+  std::vector<PN> in = bumpy_sphere(n, 6);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> G(0, 1);
+  const double spacing = std::sqrt(4 * 3.14159265358979323846 / double(n));
+  for(PN& p : in)
+    p.first = p.first + (0.8 * spacing * G(rng)) * p.second;
+  for(bool robust : {true, false})
+  {
+    PSR::Super_resolution_report report;
+    run(in, PSR::parameters::report(&report).robust(robust).point_map(pm).normal_map(nm).number_of_output_points(n));
+    EXPECT_GT(report.median_frame_residual, 0.5);
+    EXPECT_EQ(report.robust_frames, robust);
   }
 }
 

@@ -199,6 +199,36 @@ TEST(LocalFrame, RobustFitRejectsOutliers)
   EXPECT_LT(std::abs(l1.k1 - 1.) + std::abs(l1.k2 - 1.), std::abs(l2.k1 - 1.) + std::abs(l2.k2 - 1.));
 }
 
+// The scan-wide choice between L1 and least-squares frames: the median residual of least-squares
+// quadrics is the noise where there is noise (an RMS of n - 6 residuals of n points: about 0.9 sigma),
+// near 0 on a smooth surface, and under the threshold on a detail of a third of a spacing, where least
+// squares are the more accurate.
+TEST(LocalFrame, MedianResidualMeasuresTheNoiseAndChoosesL1OnlyUnderHeavyNoise)
+{
+  const double spacing = 0.01, radius = 3 * spacing, sigma = 0.8 * spacing;
+  auto flat = [](double, double) { return 0.; };
+  const Cloud noisy = height_field(0.5, 10000, flat, 5, sigma);
+  const double r_noisy = median_frame_residual(noisy.p, noisy.n, Point_index(noisy.p), radius);
+  EXPECT_GT(r_noisy, 0.75 * sigma);
+  EXPECT_LT(r_noisy, 1.05 * sigma);
+  EXPECT_TRUE(frames_need_l1(r_noisy, spacing));
+  const double amplitude = spacing / 3, period = 4 * spacing;
+  auto detail = [&](double x, double y) {
+    return amplitude * std::sin(2 * pi * x / period) * std::sin(2 * pi * y / period);
+  };
+  const Cloud textured = height_field(0.5, 10000, detail, 6);
+  const double r_detail = median_frame_residual(textured.p, textured.n, Point_index(textured.p), radius);
+  EXPECT_GT(r_detail, 0.1 * amplitude);
+  EXPECT_LT(r_detail, amplitude);
+  EXPECT_FALSE(frames_need_l1(r_detail, spacing));
+  const Cloud ball = sphere(1., 20000, 7); // spacing about 0.025
+  const double r_ball = median_frame_residual(ball.p, ball.n, Point_index(ball.p), 0.075);
+  EXPECT_LT(r_ball, 1e-3 * 0.025);
+  // no probe can be fitted: 0
+  const std::vector<Vec3> two{Vec3(0, 0, 0), Vec3(1, 0, 0)}, up{Vec3(0, 0, 1), Vec3(0, 0, 1)};
+  EXPECT_EQ(median_frame_residual(two, up, Point_index(two), 0.5), 0.);
+}
+
 TEST(LocalFrame, RefusesTooFewOrCollinearPoints)
 {
   std::vector<Vec3> few{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};

@@ -280,6 +280,10 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   pp.radius = s.patch_radius;
   pp.lr_side = s.lr_side;
   pp.robust = s.robust;
+  const double frame_residual = median_frame_residual(points, normals, index, s.patch_radius);
+  report.median_frame_residual = frame_residual / spacing;
+  pp.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);
+  report.robust_frames = pp.robust_frames;
   report.patch_radius = s.patch_radius;
   report.number_of_low_resolution_bins = s.lr_side;
   report.robust = s.robust;
@@ -740,8 +744,10 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                          the super-resolution bins}
      \cgalParamNEnd
      \cgalParamNBegin{robust}
-       \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS, descriptor heights by
-                             local planes reweighted with Huber's function, fine heights (a kernel
+       \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS where the noise is heavy
+                             (the median residual of least-squares quadrics over 0.3 average spacings;
+                             below it, on a detail, least squares are more accurate), descriptor heights
+                             by local planes reweighted with Huber's function, fine heights (a kernel
                              regression) with samples far off the fit down-weighted, robust projection;
                              `false` uses least squares throughout}
        \cgalParamType{Boolean}

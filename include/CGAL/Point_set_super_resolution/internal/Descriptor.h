@@ -10,6 +10,7 @@
 #include <CGAL/Point_set_super_resolution/internal/Parallel.h>
 #include <CGAL/Point_set_super_resolution/internal/Point_index.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -24,7 +25,9 @@ struct Patch_parameters
 {
   double radius = 0;  ///< patch radius r: neighbours of the quadric fit, half-width of the grids
   int lr_side = 0;    ///< m_lr
-  bool robust = true; ///< L1 (IRLS, weighted median) instead of L2
+  bool robust = true; ///< descriptor heights by weighted medians instead of weighted means
+  /// quadric frames by L1 (IRLS) instead of least squares: see frames_need_l1()
+  bool robust_frames = true;
   /// heights over the quadric (the paper's descriptor); false: over the tangent plane (the
   /// "plane+height" descriptor the paper compares with)
   bool quadric = true;
@@ -96,7 +99,7 @@ struct Patch_builder
     for(std::uint32_t j : ws.neighbors)
       if(j != i && (points[j] - points[i]).squaredNorm() <= parameters.radius * parameters.radius)
         ws.fit_points.push_back(points[j]);
-    frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust);
+    frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust_frames);
     if(!frame.is_valid())
       return false;
     if(!parameters.quadric)
@@ -119,6 +122,46 @@ struct Patch_builder
     return 2 * field.number_of_valid_bins() >= grid.size();
   }
 };
+
+/// The median, over about `probes` patches spread over the scan, of the RMS residual of their
+/// least-squares quadric frames (fit_local_frame() on the points within `radius`): the scale of what a
+/// quadric does not explain, noise and detail together; 0 when no probe could be fitted.
+inline double median_frame_residual(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                    const Point_index& index, double radius, std::size_t probes = 200)
+{
+  const std::size_t n = points.size(), stride = std::max<std::size_t>(1, n / std::max<std::size_t>(probes, 1));
+  std::vector<std::uint32_t> nb;
+  std::vector<Vec3> fit_points;
+  std::vector<double> residuals;
+  for(std::size_t i = 0; i < n; i += stride)
+  {
+    index.radius_query(points[i], radius, nb);
+    fit_points.assign(1, points[i]);
+    for(std::uint32_t j : nb)
+      if(j != i)
+        fit_points.push_back(points[j]);
+    double rms = 0;
+    if(fit_local_frame(fit_points, normals[i], radius, false, &rms).is_valid() && std::isfinite(rms))
+      residuals.push_back(rms);
+  }
+  if(residuals.empty())
+    return 0;
+  std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
+  return residuals[residuals.size() / 2];
+}
+
+/// Whether the quadric frames are fitted on the L1 cost rather than by least squares, from the median
+/// residual of least-squares frames (median_frame_residual()). L1 pays under heavy noise (at 0.5% of the
+/// diagonal, 0.5 to 0.7 spacings, the sinusoids' accuracy is 4 to 8% better with it) and costs on a
+/// detail, whose residuals are two-sided and bounded, so that the L1 fit wanders between them (at 0.01%
+/// noise least squares are 7 to 12% more accurate on the textured shapes). The residual is 0.1 to 0.15
+/// spacings on the textures of a third of a spacing, 0.1 to 0.2 at 0.1% noise and 0.42 to 0.55 at 0.5%:
+/// L1 above 0.3 spacings, least squares below. A patch-by-patch choice is worse than either
+/// (neighbouring frames then disagree), so the choice is made once for the scan.
+inline bool frames_need_l1(double median_residual, double spacing)
+{
+  return median_residual > 0.3 * spacing;
+}
 
 /// Builds the patches of every point of a scan in parallel. Deterministic whatever the thread count.
 inline void build_patch_set(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, const Point_index& index,

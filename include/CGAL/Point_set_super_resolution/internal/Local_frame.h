@@ -114,8 +114,13 @@ inline Local_frame frame_from_quadric(const Local_frame& frame, const Eigen::Mat
 /// centred on the first point of its range); `normal` orients the result.
 /// When `robust` is set, the quadric is refitted by iteratively reweighted least squares on the L1
 /// cost (weights `1 / max(|residual|, eps)`, `eps = 1e-5 radius`), and the frame re-derived from it.
-inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec3& normal, double radius, bool robust)
+/// `residual_rms`, when given, receives the RMS distance (along the fitted quadric's frame normal) of
+/// the points to the last quadric fitted (0 when the fit fails).
+inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec3& normal, double radius, bool robust,
+                                   double* residual_rms = nullptr)
 {
+  if(residual_rms)
+    *residual_rms = 0;
   Local_frame frame;
   if(neighbors.size() < 6)
   {
@@ -192,6 +197,18 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
     }
     if(!ok)
       break; // keep the Monge frame
+    if(residual_rms)
+    {
+      double ss = 0;
+      for(const Vec3& q : local)
+      {
+        const double x = q.x(), y = q.y();
+        const double r =
+            q.z() - (coef[0] * x * x + coef[1] * x * y + coef[2] * y * y + coef[3] * x + coef[4] * y + coef[5]);
+        ss += r * r;
+      }
+      *residual_rms = std::sqrt(ss / double(local.size()));
+    }
     Local_frame refit = frame_from_quadric(frame, coef);
     if(!refit.origin.allFinite() || !refit.n.allFinite() || !std::isfinite(refit.k1))
       break;
