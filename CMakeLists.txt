@@ -21,6 +21,15 @@ if(PSR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(PSR_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang" OR NOT PSR_SANITIZE)
+    message(FATAL_ERROR "PSR_BUILD_FUZZERS needs clang and libFuzzer, with the sanitizers: configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++ -DPSR_SANITIZE=ON (scripts/configure_sanitize.sh)")
+  endif()
+  # libFuzzer's coverage in everything, so that the fuzz targets link the same support library as the
+  # sanitizer build's tests (one compilation of the pipeline for both)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # The package: one public header and its internal headers.
 add_library(Point_set_super_resolution INTERFACE)

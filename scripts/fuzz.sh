@@ -1,20 +1,18 @@
 #!/usr/bin/env bash
 # The libFuzzer targets of test/fuzz (readers, the tool's options, the pipeline on small .xyz files),
-# built with clang, AddressSanitizer and UndefinedBehaviorSanitizer in build-fuzz, each run for a
+# built with clang, AddressSanitizer and UndefinedBehaviorSanitizer in build-sanitize (the sanitizer
+# build's support library, compiled once for its tests and these), each run for a
 # bounded time from its corpus in test/fuzz/corpus. New inputs found go to a temporary folder, never
 # into the repository. Usage: scripts/fuzz.sh [SECONDS_PER_TARGET] (default 30).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-30}
 
-bash scripts/install_missing.sh clang libclang-rt-14-dev libomp-dev
-
-cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_BUILD_FUZZERS=ON \
-  -DPSR_BUILD_TESTS=OFF -DPSR_BUILD_BENCHMARK=OFF > build-fuzz.log 2>&1 || { cat build-fuzz.log; exit 1; }
-echo "building the fuzz targets with clang (log in build-fuzz.log)"
+bash scripts/configure_sanitize.sh
+echo "building the fuzz targets with clang in build-sanitize (log in build-sanitize.log)"
 targets=(fuzz_read_xyz fuzz_read_ply fuzz_read_off fuzz_options fuzz_pipeline)
-cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]}" >> build-fuzz.log 2>&1 ||
-  { tail -n 50 build-fuzz.log; exit 1; }
+cmake --build build-sanitize -j "$(nproc)" --target "${targets[@]}" >> build-sanitize.log 2>&1 ||
+  { tail -n 50 build-sanitize.log; exit 1; }
 
 # a huge allocation announced by a malformed file must come back as std::bad_alloc, which the readers
 # turn into a File_error, rather than abort
@@ -34,7 +32,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$work/$t"
   max_len=8192
   [ "$t" = fuzz_pipeline ] && max_len=4096
-  if ! build-fuzz/test/fuzz/$t "$work/$t" "$(corpus_of $t)" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=3000 \
+  if ! build-sanitize/test/fuzz/$t "$work/$t" "$(corpus_of $t)" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=3000 \
     -malloc_limit_mb=4096 -max_len=$max_len -artifact_prefix="$work/" -print_final_stats=1 > "$work/$t.log" 2>&1; then
     echo "FAILED: $t"
     grep -v '^#' "$work/$t.log" | tail -n 40

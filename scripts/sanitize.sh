@@ -1,11 +1,10 @@
 #!/usr/bin/env bash
-# The library's tests under AddressSanitizer and UndefinedBehaviorSanitizer (after scripts/setup.sh).
+# The library's tests under AddressSanitizer and UndefinedBehaviorSanitizer, built with clang in
+# build-sanitize (after scripts/setup.sh; scripts/fuzz.sh builds its targets in the same tree).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_SANITIZE=ON -DPSR_BUILD_BENCHMARK=OFF \
-  -DPSR_END_TO_END_TIMEOUT=900 \
-  > build-sanitize.log 2>&1 || { cat build-sanitize.log; exit 1; }
-echo "building the sanitizer build (log in build-sanitize.log)"
+bash scripts/configure_sanitize.sh
+echo "building the sanitizer build with clang (log in build-sanitize.log)"
 cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end test_evaluation \
   >> build-sanitize.log 2>&1 || { tail -n 50 build-sanitize.log; exit 1; }
 cd build-sanitize
