@@ -118,8 +118,10 @@ int main(int argc, char** argv)
                 << report.number_of_low_resolution_bins << "x" << report.number_of_low_resolution_bins << " -> "
                 << report.number_of_super_resolution_bins << "x" << report.number_of_super_resolution_bins
                 << ", at most " << report.maximum_number_of_similar_patches << " similar patches"
-                << (report.robust ? ", robust" : ", least squares") << (report.registration ? ", registered" : "")
-                << ", " << report.number_of_threads << " threads\n";
+                << (report.robust ? (report.robust_frames ? ", robust (L1 frames" : ", robust (least-squares frames")
+                                  : ", least squares (frames")
+                << ": median quadric residual " << report.median_frame_residual << " spacings)"
+                << (report.registration ? ", registered" : "") << ", " << report.number_of_threads << " threads\n";
       if(report.number_of_duplicate_points)
         std::cout << "warning: ignored " << report.number_of_duplicate_points << " duplicated points\n";
       if(report.number_of_approximate_searches * 10 > report.number_of_patches)

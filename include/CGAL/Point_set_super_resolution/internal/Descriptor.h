@@ -25,7 +25,7 @@ struct Patch_parameters
 {
   double radius = 0;  ///< patch radius r: neighbours of the quadric fit, half-width of the grids
   int lr_side = 0;    ///< m_lr
-  bool robust = true; ///< descriptor heights by weighted medians instead of weighted means
+  bool robust = true; ///< descriptor heights robust (Huber-reweighted local planes) instead of least squares
   /// quadric frames by L1 (IRLS) instead of least squares: see frames_need_l1()
   bool robust_frames = true;
   /// heights over the quadric (the paper's descriptor); false: over the tangent plane (the
