@@ -4,8 +4,8 @@
 # pipeline is compiled once for both.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install_missing.sh g++ make cmake libcgal-dev libeigen3-dev libboost-dev libgmp-dev libmpfr-dev libgtest-dev \
-  clang libclang-rt-14-dev libomp-dev
+# after scripts/setup.sh, which installs the rest
+bash scripts/install_missing.sh clang libclang-rt-14-dev libomp-dev
 cmake -S . -B build-sanitize -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_SANITIZE=ON \
   -DPSR_BUILD_FUZZERS=ON -DPSR_BUILD_BENCHMARK=OFF -DPSR_END_TO_END_TIMEOUT=900 \
   > build-sanitize.log 2>&1 || { cat build-sanitize.log; exit 1; }

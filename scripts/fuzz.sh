@@ -3,7 +3,7 @@
 # built with clang, AddressSanitizer and UndefinedBehaviorSanitizer in build-sanitize (the sanitizer
 # build's support library, compiled once for its tests and these), each run for a
 # bounded time from its corpus in test/fuzz/corpus. New inputs found go to a temporary folder, never
-# into the repository. Usage: scripts/fuzz.sh [SECONDS_PER_TARGET] (default 30).
+# into the repository. Usage (after scripts/setup.sh): scripts/fuzz.sh [SECONDS_PER_TARGET] (default 30).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-30}

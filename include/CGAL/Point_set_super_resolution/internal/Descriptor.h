@@ -70,6 +70,17 @@ struct Patch_set
   const std::uint8_t* descriptor_valid(std::size_t i) const { return bin_valid.data() + i * lr_grid.size(); }
 };
 
+/// The points of the quadric fit of the patch at point `i`: `i` itself first (the Monge fit is centred
+/// on it), then those of `neighbors` within `radius` of it.
+inline void gather_fit_points(const std::vector<Vec3>& points, std::size_t i,
+                              const std::vector<std::uint32_t>& neighbors, double radius, std::vector<Vec3>& out)
+{
+  out.assign(1, points[i]);
+  for(std::uint32_t j : neighbors)
+    if(j != i && (points[j] - points[i]).squaredNorm() <= radius * radius)
+      out.push_back(points[j]);
+}
+
 /// One patch's computation, from the scan and its index: frame, samples, descriptor.
 /// Returns false when the patch is unusable (fit failed or fewer than half of its bins valid).
 struct Patch_builder
@@ -94,11 +105,7 @@ struct Patch_builder
   {
     samples.clear();
     index.radius_query(points[i], parameters.gather_radius(), ws.neighbors);
-    ws.fit_points.clear();
-    ws.fit_points.push_back(points[i]); // the patch's own point first: the Monge fit is centred on it
-    for(std::uint32_t j : ws.neighbors)
-      if(j != i && (points[j] - points[i]).squaredNorm() <= parameters.radius * parameters.radius)
-        ws.fit_points.push_back(points[j]);
+    gather_fit_points(points, i, ws.neighbors, parameters.radius, ws.fit_points);
     frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust_frames);
     if(!frame.is_valid())
       return false;
@@ -136,10 +143,7 @@ inline double median_frame_residual(const std::vector<Vec3>& points, const std::
   for(std::size_t i = 0; i < n; i += stride)
   {
     index.radius_query(points[i], radius, nb);
-    fit_points.assign(1, points[i]);
-    for(std::uint32_t j : nb)
-      if(j != i)
-        fit_points.push_back(points[j]);
+    gather_fit_points(points, i, nb, radius, fit_points);
     double rms = 0;
     if(fit_local_frame(fit_points, normals[i], radius, false, &rms).is_valid() && std::isfinite(rms))
       residuals.push_back(rms);

@@ -110,6 +110,13 @@ inline Local_frame frame_from_quadric(const Local_frame& frame, const Eigen::Mat
   return out;
 }
 
+/// The height of `q` above the quadric `coef` (fit_quadric_coefficients()'s order), in the quadric's frame.
+inline double quadric_residual(const Eigen::Matrix<double, 6, 1>& coef, const Vec3& q)
+{
+  const double x = q.x(), y = q.y();
+  return q.z() - (coef[0] * x * x + coef[1] * x * y + coef[2] * y * y + coef[3] * x + coef[4] * y + coef[5]);
+}
+
 /// Fits the quadric frame of a patch. `neighbors[0]` must be the patch's own point (the Monge fit is
 /// centred on the first point of its range); `normal` orients the result.
 /// When `robust` is set, the quadric is refitted by iteratively reweighted least squares on the L1
@@ -188,12 +195,7 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
         break;
       if(robust)
         for(std::size_t i = 0; i < local.size(); ++i)
-        {
-          const double x = local[i].x(), y = local[i].y();
-          const double r = local[i].z() -
-                           (coef[0] * x * x + coef[1] * x * y + coef[2] * y * y + coef[3] * x + coef[4] * y + coef[5]);
-          w[i] = 1. / std::max(std::abs(r), eps);
-        }
+          w[i] = 1. / std::max(std::abs(quadric_residual(coef, local[i])), eps);
     }
     if(!ok)
       break; // keep the Monge frame
@@ -202,9 +204,7 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
       double ss = 0;
       for(const Vec3& q : local)
       {
-        const double x = q.x(), y = q.y();
-        const double r =
-            q.z() - (coef[0] * x * x + coef[1] * x * y + coef[2] * y * y + coef[3] * x + coef[4] * y + coef[5]);
+        const double r = quadric_residual(coef, q);
         ss += r * r;
       }
       *residual_rms = std::sqrt(ss / double(local.size()));
