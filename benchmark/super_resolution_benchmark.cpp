@@ -163,6 +163,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
       o.anisotropic_kernel = false;
     else if(method == "QSR (no waves)")
       o.wave_kernel = false;
+    else if(method == "QSR (paper's frames)")
+      o.base_frames = false;
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -318,11 +320,12 @@ void ablation(const Config& cfg)
   std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise %g%%, output 4x\n\n", cfg.shape.c_str(),
               cfg.points, cfg.period_in_spacings, 100 * cfg.noise);
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
-  print_rows(compare(c,
-                     {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
-                      "QSR (least squares)", "QSR (isotropic kernel)", "QSR (no waves)", "local fit"},
-                     cfg, 4 * c.input.size()),
-             c.diagonal);
+  print_rows(
+      compare(c,
+              {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)", "QSR (least squares)",
+               "QSR (isotropic kernel)", "QSR (no waves)", "QSR (paper's frames)", "local fit"},
+              cfg, 4 * c.input.size()),
+      c.diagonal);
 }
 
 void shapes_table(const Config& cfg)
@@ -352,13 +355,7 @@ public:
   typedef CGAL::Point_set_super_resolution::internal::Match Match;
   typedef CGAL::Point_set_super_resolution::internal::Super_resolved_surface Surface;
 
-  Diagnosis(const psr::Shape& shape, const psr::Oriented_points& truth, std::size_t patches_to_probe)
-      : m_shape(shape), m_probe(patches_to_probe)
-  {
-    for(const psr::Oriented_point& p : truth)
-      m_truth.push_back(p.p);
-    m_truth_index.reset(new Point_index(m_truth));
-  }
+  Diagnosis(const psr::Shape& shape, std::size_t patches_to_probe) : m_shape(shape), m_probe(patches_to_probe) {}
 
   /// (name, RMS distance to the surface, count) in the order measured
   std::vector<std::tuple<std::string, double, std::size_t>> lines;
@@ -480,27 +477,53 @@ private:
       }
   }
 
-  /// the truth as a height field over patch i's grid `g` (the dense truth samples in its coordinates)
+  /// the truth as a height field over patch i's grid `g`: at each bin, the height along the quadric's
+  /// normal where the true surface is (golden-section search of the distance to the surface along the
+  /// normal, within a third of the radius); a bin whose best height is not on the surface is invalid
   void truth_field(const CGAL::Point_set_super_resolution::internal::Local_frame& f, double radius,
                    const CGAL::Point_set_super_resolution::internal::Grid_geometry& g,
                    CGAL::Point_set_super_resolution::internal::Height_field& out) const
   {
     namespace PSRI = CGAL::Point_set_super_resolution::internal;
-    std::vector<std::uint32_t> nb;
-    m_truth_index->radius_query(f.origin, 1.6 * radius, nb);
-    std::vector<PSRI::Weighted_sample> ss;
-    for(std::uint32_t j : nb)
-    {
-      double u, v, h;
-      if(PSRI::to_patch_coordinates(f, m_truth[j], u, v, h))
-        ss.push_back(PSRI::Weighted_sample{float(u), float(v), float(h), 1.f});
-    }
-    PSRI::Height_field_workspace ws;
-    PSRI::estimate_height_field(ss, g, 0.5 * g.bin_width, 2. * g.bin_width, false, out, ws);
+    out.grid = g;
+    out.height.assign(g.size(), 0.f);
+    out.valid.assign(g.size(), 0);
+    const double phi = 0.5 * (std::sqrt(5.) - 1.);
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+      {
+        const double u = g.centre(a), v = g.centre(b);
+        auto d = [&](double h) { return m_shape.distance(PSRI::from_patch_coordinates(f, u, v, h)); };
+        double lo = -radius / 3, hi = radius / 3;
+        double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo), d1 = d(x1), d2 = d(x2);
+        for(int it = 0; it < 60; ++it)
+        {
+          if(d1 < d2)
+          {
+            hi = x2;
+            x2 = x1;
+            d2 = d1;
+            x1 = hi - phi * (hi - lo);
+            d1 = d(x1);
+          }
+          else
+          {
+            lo = x1;
+            x1 = x2;
+            d1 = d2;
+            x2 = lo + phi * (hi - lo);
+            d2 = d(x2);
+          }
+        }
+        const double h = 0.5 * (lo + hi);
+        if(d(h) < 1e-3 * g.bin_width)
+        {
+          out.height[a * g.side + b] = static_cast<float>(h);
+          out.valid[a * g.side + b] = 1;
+        }
+      }
   }
 
-  std::vector<psr::Vec3> m_truth;
-  std::unique_ptr<Point_index> m_truth_index;
   const psr::Shape& m_shape;
   std::size_t m_probe;
   std::size_t m_stride = 1;
@@ -518,7 +541,7 @@ void diagnose(const Config& cfg)
                 "RMS distance to the true surface of what each stage produces (input spacing %.3g)\n\n"
                 "| stage | RMS | / spacing | samples |\n|---|---|---|---|\n",
                 cfg.shape.c_str(), cfg.points, cfg.period_in_spacings, 100 * noise, c.spacing);
-    Diagnosis d(*c.shape, c.truth, 1500);
+    Diagnosis d(*c.shape, 1500);
     psr::Qsr_options o = cfg.qsr;
     o.threads = cfg.threads;
     o.output_size = 4 * c.input.size();

@@ -60,17 +60,17 @@ TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
   EXPECT_EQ(o.local_fit.size, o.qsr.size);
   EXPECT_LT(o.qsr.coverage, 0.6 * o.input.coverage);
   EXPECT_LT(o.qsr.coverage, 0.8 * o.local_fit.coverage);
-  // measured (QSR / local fit): 0.00467 / 0.00422 at 2 spacings per period, 0.00176 / 0.00452 at 3,
-  // 0.00117 / 0.00374 at 4, 0.000711 / 0.00271 at 5, 0.000418 / 0.00183 at 6 (least-squares frames,
-  // session 10; at 2, the sampling limit, the L1 frames gave 0.00453 on this scan, and on another
-  // 0.00448 against 0.00446 with least squares)
+  // measured (QSR / local fit): 0.00311 / 0.00422 at 2 spacings per period, 0.00107 / 0.00452 at 3,
+  // 0.000741 / 0.00374 at 4, 0.000571 / 0.00271 at 5, 0.000449 / 0.00183 at 6 (frames over three patch
+  // radii, session 11; with the paper's frames, session 10: 0.00467, 0.00176, 0.00117, 0.000711 and
+  // 0.000418, 11% less accurate than the local fit at 2)
   const double period = GetParam();
-  const double ratio = period >= 4 ? 0.6 : period >= 3 ? 0.9 : 1.15;
+  const double ratio = period >= 4 ? 0.35 : period >= 3 ? 0.4 : 0.85;
   EXPECT_LT(o.qsr.accuracy, ratio * o.local_fit.accuracy);
 }
 
-// From 2 spacings per period (the sampling limit, where the kernel heights are 8% less accurate than
-// the local fit: the one shortfall, doc/results.md) to 6.
+// From 2 spacings per period (the sampling limit, where QSR was less accurate than the local fit until
+// session 11's frames, doc/results.md) to 6.
 INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 3., 4., 5., 6.));
 
 TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
@@ -99,26 +99,37 @@ TEST(EndToEnd, DISABLED_SimilarPatchesImproveOnThePatchAloneAtTheSameGrid)
   EXPECT_LT(w.qsr.accuracy, a.qsr.accuracy);
 }
 
-// The shapes of the kernel: the anisotropic one (choose_anisotropy()) on a one-directional texture is
-// measured to be 20% more accurate (sinusoid-plane, 10,000 points, 4 spacings per period: 0.000501
-// against 0.000627), the waves (choose_waves()) on a two-directional one 31% (knurled torus: 0.00104
-// against 0.0015); each must change nothing measurable where it does not apply.
+// The frames and the shapes of the kernel. The quadric frames fitted over three patch radii (the surface
+// under the detail) are measured to be 26 to 41% more accurate than the paper's over one (sinusoid-plane
+// and knurled torus, 10,000 points, 4 spacings per period: 0.000334 against 0.000453, 0.000538 against
+// 0.000916 with the paper's frames and the waves' nugget of before). With them, the anisotropic kernel
+// (choose_anisotropy()) on a one-directional texture gains 3 to 4% (it gained 20% with the paper's
+// frames, which distorted the ridges), and costs up to 5% on the two-directional knurled torus, whose
+// waves (choose_waves()) are worth a factor two.
 TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
 {
   psr::Qsr_options iso;
   iso.anisotropic_kernel = false;
   psr::Qsr_options no_waves;
   no_waves.wave_kernel = false;
+  psr::Qsr_options paper;
+  paper.base_frames = false;
   const Outcome ridges = evaluate("sinusoid-plane", 5000, 4.);
   const Outcome ridges_iso = evaluate("sinusoid-plane", 5000, 4., iso);
-  EXPECT_LT(ridges.qsr.accuracy, 0.9 * ridges_iso.qsr.accuracy);
+  const Outcome ridges_paper = evaluate("sinusoid-plane", 5000, 4., paper);
+  EXPECT_LT(ridges.qsr.accuracy, 0.99 * ridges_iso.qsr.accuracy);
   EXPECT_LT(ridges.qsr.coverage, 1.02 * ridges_iso.qsr.coverage);
+  EXPECT_LT(ridges.qsr.accuracy, 0.85 * ridges_paper.qsr.accuracy);
+  EXPECT_LT(ridges.qsr.coverage, 1.01 * ridges_paper.qsr.coverage);
   const Outcome crate = evaluate("knurled-torus", 5000, 4.);
   const Outcome crate_no_waves = evaluate("knurled-torus", 5000, 4., no_waves);
   const Outcome crate_iso = evaluate("knurled-torus", 5000, 4., iso);
-  EXPECT_LT(crate.qsr.accuracy, 0.85 * crate_no_waves.qsr.accuracy);
+  const Outcome crate_paper = evaluate("knurled-torus", 5000, 4., paper);
+  EXPECT_LT(crate.qsr.accuracy, 0.6 * crate_no_waves.qsr.accuracy);
   EXPECT_LT(crate.qsr.coverage, 1.02 * crate_no_waves.qsr.coverage);
-  EXPECT_LT(crate.qsr.accuracy, 1.03 * crate_iso.qsr.accuracy);
+  EXPECT_LT(crate.qsr.accuracy, 1.06 * crate_iso.qsr.accuracy);
+  EXPECT_LT(crate.qsr.accuracy, 0.8 * crate_paper.qsr.accuracy);
+  EXPECT_LT(crate.qsr.coverage, 1.01 * crate_paper.qsr.coverage);
 }
 
 TEST(EndToEnd, SmoothShapeIsNotDegraded)

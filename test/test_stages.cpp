@@ -433,6 +433,60 @@ TEST(Descriptor, SinusoidOverCylinderMatchesAnalyticResidue)
   EXPECT_LT(rms_err, 0.12 * rms_res) << "rms error " << rms_err << " of residue " << rms_res;
 }
 
+TEST(Descriptor, TheFrameIsTheSurfaceUnderTheDetail)
+{
+  // a sinusoid of 4 spacings per period over the plane z = 0.1 x, patch radius 0.75 periods (the
+  // pipeline's 3 spacings): the frame fitted over three patch radii is the plane, the one fitted over the
+  // patch radius (the paper's) takes the crest's curvature A (2 pi / lambda)^2
+  const double lambda = 0.08, A = 0.008, slope = 0.1;
+  auto f = [=](double x, double) { return slope * x + A * std::sin(2 * pi * x / lambda); };
+  const Cloud c = height_field(0.5, 10000, f, 3); // spacing 0.01
+  Point_index index(c.p);
+  const double crest = A * std::pow(2 * pi / lambda, 2);
+  const Vec3 base_normal = Vec3(-slope, 0, 1).normalized();
+  for(const bool paper : {false, true})
+  {
+    Patch_parameters pp;
+    pp.radius = 0.75 * lambda;
+    pp.lr_side = 5;
+    pp.robust_frames = false;
+    if(paper)
+      pp.frame_radius = pp.radius;
+    Patch_builder builder{c.p, c.n, index, pp};
+    Patch_builder::Workspace ws;
+    double k_max = 0, tilt_max = 0, height_err = 0;
+    for(const double x : {0.25 * lambda, 0.75 * lambda, 0.4 * lambda, 1.1 * lambda})
+    {
+      const std::size_t i = nearest(c, Vec3(x, 0.05, f(x, 0.05)));
+      Local_frame frame;
+      std::vector<Patch_point> samples;
+      Height_field field;
+      ASSERT_TRUE(builder.build(i, frame, samples, field, ws));
+      k_max = std::max({k_max, std::abs(frame.k1), std::abs(frame.k2)});
+      tilt_max = std::max(tilt_max, std::acos(std::min(1., frame.n.dot(base_normal))));
+      // the samples' heights are the detail itself: their heights over the plane z = slope x
+      for(const Patch_point& p : samples)
+      {
+        const Vec3 w = from_patch_coordinates(frame, p.u, p.v, p.h);
+        height_err = std::max(height_err, std::abs(p.h - (w.z() - slope * w.x()) / std::sqrt(1 + slope * slope)));
+      }
+    }
+    std::printf("frames %s: largest |k| %.3g (crest %.3g), largest tilt %.3g rad, largest height error %.3g (A %.3g)\n",
+                paper ? "over the patch radius" : "over three patch radii", k_max, crest, tilt_max, height_err, A);
+    if(paper)
+    { // the control: the paper's frame bends with the detail (measured: 0.18 crest, 5 A)
+      EXPECT_GT(k_max, 0.1 * crest);
+      EXPECT_GT(height_err, A);
+    }
+    else
+    { // measured: 0.004 crest, 0.0035 rad, 0.1 A
+      EXPECT_LT(k_max, 0.02 * crest);
+      EXPECT_LT(tilt_max, 0.01);
+      EXPECT_LT(height_err, 0.15 * A);
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------------------------------
 // Stage 3: similar patches on a periodic surface
 
@@ -928,6 +982,31 @@ TEST(PatchSynthesis, WavesOfATwoDirectionalDetailAreFoundAndFillTheHoles)
   std::printf("chirped egg-crate: without waves %.5f, with %.5f (amplitude 0.1)\n", rms(f_plain, chirped),
               rms(f_waves, chirped));
   EXPECT_LT(rms(f_waves, chirped), 0.4 * rms(f_plain, chirped));
+
+  // noise on the egg-crate (a tenth of its amplitude), the nugget that choose_kernel() would choose
+  // without waves (the noise over the heights' variance): with the waves, the nugget is the noise over
+  // what the waves leave, so the field averages the noise instead of following it
+  {
+    std::normal_distribution<double> sigma(0., 0.01);
+    std::vector<Weighted_sample> noisy = samples(crate);
+    for(Weighted_sample& w : noisy)
+      w.h += static_cast<float>(sigma(rng));
+    Kernel_parameters kp = waves;
+    kp.nugget = 0.01 * 0.01 / (0.1 * 0.1 / 4);
+    Height_field f_noisy;
+    kernel_field(noisy, noisy.size(), g, kp, false, f_noisy, ws);
+    Kernel_heights kn;
+    kn.length = kp.length;
+    kn.nugget = kp.nugget;
+    kn.gather(noisy, noisy.size(), 1.5 + 2. * kp.length, [](double, double) { return 0.; });
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    ASSERT_TRUE(kn.factorise(llt) && kn.solve(llt, false));
+    ASSERT_GE(choose_waves(kn, llt, 1.5, 1.5 + 2. * kp.length, 0.32), 2u);
+    std::printf("noisy egg-crate: nugget %.3g -> %.3g with the waves, field error %.5f for a noise of 0.01\n",
+                kp.nugget, kn.nugget, rms(f_noisy, crate));
+    EXPECT_GT(kn.nugget, 3. * kp.nugget);
+    EXPECT_LT(rms(f_noisy, crate), 0.7 * 0.01); // 0.0059; with the nugget kept as it was, 0.009
+  }
 
   // noise over a smooth bump: no wave passes the noise floor of the nugget, the field is unchanged
   plain.nugget = waves.nugget = 1.;

@@ -69,6 +69,7 @@ struct Settings
   bool kernel_heights = true;     // fine fields by kernel regression (else local linear, similar patches merged)
   bool anisotropic_kernel = true; // the kernel longer along one-directional detail (ablation: false)
   bool wave_kernel = true;        // the waves of a periodic detail in the kernel (ablation: false)
+  bool base_frames = true;        // quadrics fitted over three patch radii (ablation: false, over one)
   Kernel_parameters kernel;       // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
@@ -280,6 +281,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   pp.radius = s.patch_radius;
   pp.lr_side = s.lr_side;
   pp.robust = s.robust;
+  if(!s.base_frames)
+    pp.frame_radius = s.patch_radius;
   const double frame_residual = median_frame_residual(points, normals, index, s.patch_radius);
   report.median_frame_residual = frame_residual / spacing;
   pp.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);

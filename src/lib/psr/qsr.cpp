@@ -47,6 +47,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.kernel_heights = o.kernel_heights;
   s.anisotropic_kernel = o.anisotropic_kernel;
   s.wave_kernel = o.wave_kernel;
+  s.base_frames = o.base_frames;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

@@ -35,6 +35,7 @@ struct Qsr_options
   bool kernel_heights = true;     ///< false: local linear heights of all similar patches' samples merged (ablation)
   bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic (ablation)
   bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel (ablation)
+  bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper (ablation)
   int threads = 0;                ///< 0: all cores
   std::function<bool(double)> callback;
   /// sees the intermediate results (the benchmark's --diagnose); does not change the result

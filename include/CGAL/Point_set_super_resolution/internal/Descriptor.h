@@ -23,7 +23,9 @@ namespace internal {
 /// How patches are built from a scan.
 struct Patch_parameters
 {
-  double radius = 0;  ///< patch radius r: neighbours of the quadric fit, half-width of the grids
+  double radius = 0; ///< patch radius r: half-width of the grids
+  /// radius of the quadric fit (0: fit_radius_factor times `radius`)
+  double frame_radius = 0;
   int lr_side = 0;    ///< m_lr
   bool robust = true; ///< descriptor heights robust (Huber-reweighted local planes) instead of least squares
   /// quadric frames by L1 (IRLS) instead of least squares: see frames_need_l1()
@@ -34,6 +36,15 @@ struct Patch_parameters
   /// the heights' estimator: 1 local linear (the default), 0 the weighted mean or median of the paper
   int estimator_order = 1;
 
+  /// The quadric frame is the surface under the detail, not the detail: fitted over three patch radii
+  /// (about two periods of a detail that the patch radius spans), so that it does not bend with the
+  /// detail's own crests and troughs, whose heights over it then form the height field. Fitted over
+  /// the patch radius, as in the paper, the quadric takes a crest's curvature (over 0.75 periods of a
+  /// sinusoid, a radius of curvature near one spacing) and the heights measured along its normals
+  /// distort the detail: measured at 10,000 points, 0.01% noise, four spacings per period, the
+  /// accuracy is 26 to 41% better on the sinusoids and the knurled torus (doc/results.md, session 11).
+  static constexpr double fit_radius_factor = 3.;
+  double fit_radius() const { return frame_radius > 0 ? frame_radius : fit_radius_factor * radius; }
   double lr_bin_width() const { return 2. * radius / lr_side; }
   /// tangential scale of the descriptor's Gaussian weights: the paper's neighbourhood "comparable with
   /// the size of the bin", taken as half a bin so that a texture of a few bins is not averaged away
@@ -71,13 +82,16 @@ struct Patch_set
 };
 
 /// The points of the quadric fit of the patch at point `i`: `i` itself first (the Monge fit is centred
-/// on it), then those of `neighbors` within `radius` of it.
+/// on it), then those of `neighbors` within `radius` of it; with `normals`, only those whose normal is
+/// on the same side as `i`'s (not the other face of a thin part).
 inline void gather_fit_points(const std::vector<Vec3>& points, std::size_t i,
-                              const std::vector<std::uint32_t>& neighbors, double radius, std::vector<Vec3>& out)
+                              const std::vector<std::uint32_t>& neighbors, double radius, std::vector<Vec3>& out,
+                              const std::vector<Vec3>* normals = nullptr)
 {
   out.assign(1, points[i]);
   for(std::uint32_t j : neighbors)
-    if(j != i && (points[j] - points[i]).squaredNorm() <= radius * radius)
+    if(j != i && (points[j] - points[i]).squaredNorm() <= radius * radius &&
+       (normals == nullptr || (*normals)[j].dot((*normals)[i]) > 0))
       out.push_back(points[j]);
 }
 
@@ -104,17 +118,21 @@ struct Patch_builder
              Workspace& ws) const
   {
     samples.clear();
-    index.radius_query(points[i], parameters.gather_radius(), ws.neighbors);
-    gather_fit_points(points, i, ws.neighbors, parameters.radius, ws.fit_points);
-    frame = fit_local_frame(ws.fit_points, normals[i], parameters.radius, parameters.robust_frames);
+    const double fit_radius = parameters.fit_radius();
+    index.radius_query(points[i], std::max(parameters.gather_radius(), fit_radius), ws.neighbors);
+    gather_fit_points(points, i, ws.neighbors, fit_radius, ws.fit_points, &normals);
+    frame = fit_local_frame(ws.fit_points, normals[i], fit_radius, parameters.robust_frames);
     if(!frame.is_valid())
       return false;
     if(!parameters.quadric)
       frame.k1 = frame.k2 = 0;
     const double extent = parameters.sample_extent();
+    const double gather2 = parameters.gather_radius() * parameters.gather_radius();
     ws.weighted.clear();
     for(std::uint32_t j : ws.neighbors)
     {
+      if((points[j] - points[i]).squaredNorm() > gather2)
+        continue; // the samples are those of the patch, as before the larger fit
       double u, v, h;
       if(!to_patch_coordinates(frame, points[j], u, v, h))
         continue;

@@ -410,8 +410,9 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
 /// (find_plane_waves(), each with its variance over the variance the waves leave, in [0.1, 1000]): of the
 /// nested sets found (none included), the one whose leave-one-out error over the samples within
 /// `radius` is the smallest. A wave's variance must exceed 4 times the noise the kernel's nugget stands
-/// for, so that noise on a smooth surface is not taken for a texture. Leaves `kh` solved, without its
-/// prior, with its factorisation in `llt`. Returns the number of waves kept.
+/// for, so that noise on a smooth surface is not taken for a texture. With waves, the nugget is that
+/// noise over what the waves leave. Leaves `kh` solved, without its prior, with its factorisation in
+/// `llt` and the nugget of the chosen set. Returns the number of waves kept.
 inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius, double extent,
                                 double spacing)
 {
@@ -429,11 +430,20 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
   find_plane_waves(kh, extent, spacing, 4, 4. * kh.nugget / (1. + kh.nugget) * variance, steps);
   if(steps.empty())
     return 0;
+  // The nugget is the noise over the kernel's unit variance. Without waves that unit is the heights'
+  // variance; with waves it is what the waves leave, `steps[q - 1].second`, and the waves' covariance is
+  // in the same unit: the same noise is then a larger nugget. Kept as it was, it would tell the kernel
+  // that the samples are up to a thousand times less noisy than they are, and the field would follow
+  // their noise (knurled torus at 10,000 points: 0.000702 against 0.000539, doc/results.md, session 11).
+  const double nugget = kh.nugget;
+  const double noise = nugget / (1. + nugget) * variance;
   auto set_waves = [&](std::size_t q) {
     kh.wave_phase.clear();
     kh.wave_var.clear();
+    kh.nugget = nugget;
     if(q == 0)
       return;
+    kh.nugget = std::max(nugget, noise / std::max(steps[q - 1].second, 1e-300));
     for(const Plane_wave& pw : steps[q - 1].first)
     {
       kh.wave_phase.push_back(pw.phase);
