@@ -664,7 +664,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
 
    Super-resolves a point set with oriented normals by exploiting its local self-similarities
    (QSR, \cgalCite{hamdi-cherif2018super}): each point's neighbourhood is described by a height field
-   over its local quadric, similar neighbourhoods are found all over the point set, a finer height field
+   over its local quadric (fitted over three patch radii, so that it is the surface under the detail),
+   similar neighbourhoods are found all over the point set, a finer height field
    is fitted around each point (a kernel regression of its own measurements, over those of its similar
    neighbourhoods where they predict its own better), and the resulting surface is resampled into a
    denser point set with normals, from candidates spread evenly over each input point's Voronoi cell.
@@ -704,8 +705,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
        \cgalParamExtra{required}
      \cgalParamNEnd
      \cgalParamNBegin{patch_radius}
-       \cgalParamDescription{the radius `r` of the patches: the neighbourhood of the quadric fits and
-                             the half-width of the descriptor grids. It sets the scale of the details
+       \cgalParamDescription{the radius `r` of the patches: the half-width of the descriptor grids
+                             (the quadric frames are fitted within `3 r`). It sets the scale of the details
                              that are compared: about one period of the repeated texture.}
        \cgalParamType{floating scalar value}
        \cgalParamDefault{`0`, meaning 3 times the average spacing (`CGAL::compute_average_spacing()`,
