@@ -19,6 +19,7 @@
 #include "psr/qsr.h"
 
 #include <CGAL/super_resolve_point_set.h>
+#include <boost/math/tools/minima.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -28,6 +29,7 @@
 #include <cstdio>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <sstream>
 #include <tuple>
 #include <string>
@@ -478,7 +480,7 @@ private:
   }
 
   /// the truth as a height field over patch i's grid `g`: at each bin, the height along the quadric's
-  /// normal where the true surface is (golden-section search of the distance to the surface along the
+  /// normal where the true surface is (Brent's minimisation of the distance to the surface along the
   /// normal, within a third of the radius); a bin whose best height is not on the surface is invalid
   void truth_field(const CGAL::Point_set_super_resolution::internal::Local_frame& f, double radius,
                    const CGAL::Point_set_super_resolution::internal::Grid_geometry& g,
@@ -488,34 +490,14 @@ private:
     out.grid = g;
     out.height.assign(g.size(), 0.f);
     out.valid.assign(g.size(), 0);
-    const double phi = 0.5 * (std::sqrt(5.) - 1.);
     for(int a = 0; a < g.side; ++a)
       for(int b = 0; b < g.side; ++b)
       {
         const double u = g.centre(a), v = g.centre(b);
         auto d = [&](double h) { return m_shape.distance(PSRI::from_patch_coordinates(f, u, v, h)); };
-        double lo = -radius / 3, hi = radius / 3;
-        double x1 = hi - phi * (hi - lo), x2 = lo + phi * (hi - lo), d1 = d(x1), d2 = d(x2);
-        for(int it = 0; it < 60; ++it)
-        {
-          if(d1 < d2)
-          {
-            hi = x2;
-            x2 = x1;
-            d2 = d1;
-            x1 = hi - phi * (hi - lo);
-            d1 = d(x1);
-          }
-          else
-          {
-            lo = x1;
-            x1 = x2;
-            d1 = d2;
-            x2 = lo + phi * (hi - lo);
-            d2 = d(x2);
-          }
-        }
-        const double h = 0.5 * (lo + hi);
+        const double h =
+            boost::math::tools::brent_find_minima(d, -radius / 3, radius / 3, std::numeric_limits<double>::digits / 2)
+                .first;
         if(d(h) < 1e-3 * g.bin_width)
         {
           out.height[a * g.side + b] = static_cast<float>(h);
