@@ -167,6 +167,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
       o.wave_kernel = false;
     else if(method == "QSR (paper's frames)")
       o.base_frames = false;
+    else if(method == "QSR (similar patches' prior)")
+      o.similar_prior = true;
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -322,12 +324,12 @@ void ablation(const Config& cfg)
   std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise %g%%, output 4x\n\n", cfg.shape.c_str(),
               cfg.points, cfg.period_in_spacings, 100 * cfg.noise);
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
-  print_rows(
-      compare(c,
-              {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)", "QSR (least squares)",
-               "QSR (isotropic kernel)", "QSR (no waves)", "QSR (paper's frames)", "local fit"},
-              cfg, 4 * c.input.size()),
-      c.diagonal);
+  print_rows(compare(c,
+                     {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
+                      "QSR (least squares)", "QSR (isotropic kernel)", "QSR (no waves)", "QSR (paper's frames)",
+                      "QSR (similar patches' prior)", "local fit"},
+                     cfg, 4 * c.input.size()),
+             c.diagonal);
 }
 
 void shapes_table(const Config& cfg)

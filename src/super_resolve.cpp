@@ -137,8 +137,8 @@ int main(int argc, char** argv)
                   << " points with non-finite coordinates or zero normals\n";
       std::cout << "patches: " << report.number_of_patches
                 << ", similar patches per patch: " << report.mean_number_of_similar_patches
-                << " (weight sum K = " << report.mean_similarity_weight_sum
-                << "), patches improved by them: " << report.number_of_patches_using_similar_patches
+                << " (weight sum K = " << report.mean_similarity_weight_sum << ", fine grid "
+                << report.number_of_super_resolution_bins << " bins a side from them)"
                 << ", kernel length " << report.kernel_length << " nugget " << report.kernel_nugget
                 << ", candidates: " << report.number_of_candidates << ", resampled by " << report.resampling_method
                 << "\n";

@@ -21,8 +21,9 @@ struct Outcome
   psr::Metrics input, qsr, local_fit;
 };
 
-/// A textured shape whose period is `period` input spacings, 10% kept, noise 0.01% of the diagonal.
-Outcome evaluate(const std::string& name, std::size_t input_points, double period, psr::Qsr_options options = {})
+/// A textured shape whose period is `period` input spacings, 10% kept, noise `noise` of the diagonal.
+Outcome evaluate(const std::string& name, std::size_t input_points, double period, psr::Qsr_options options = {},
+                 double noise = 0.0001)
 {
   auto probe = psr::make_shape(name, 0.1, 0.);
   const double spacing = std::sqrt(probe->area() / double(input_points));
@@ -30,7 +31,7 @@ Outcome evaluate(const std::string& name, std::size_t input_points, double perio
   const psr::Oriented_points truth = shape->sample(10 * input_points, 21);
   psr::Degradation d;
   d.keep_fraction = 0.1;
-  d.noise_fraction = 0.0001;
+  d.noise_fraction = noise;
   d.seed = 22;
   const psr::Oriented_points input = psr::degrade(truth, shape->diagonal(), d);
   options.output_size = 4 * input.size();
@@ -143,6 +144,28 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
   EXPECT_LT(o.qsr.accuracy, 1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
   EXPECT_LT(o.qsr.accuracy, 1.5 * o.local_fit.accuracy);
   EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99);
+}
+
+// A similar patch that does not make a patch more accurate must not be used. The similar patches'
+// samples as the kernel's prior mean, admitted patch by patch by leave-one-out, made the untextured torus
+// 12% less accurate at 0.01% noise and 28% at 0.1% (10,000 points, doc/results.md, session 12), and
+// the textures no more accurate: they are off by default, and this fails if they come back. Measured
+// here (without / with the prior): smooth torus 0.000856 / 0.00101 at 0.1% noise, 0.00015 / 0.000146 at
+// 0.01% (the one case where the prior helped, by 3%), knurled torus 0.000781 / 0.000784.
+TEST(EndToEnd, SimilarPatchesThatDoNotHelpAreNotUsed)
+{
+  psr::Qsr_options prior;
+  prior.similar_prior = true;
+  for(double noise : {0.0001, 0.001})
+  {
+    const Outcome o = evaluate("smooth-torus", 4000, 4., {}, noise);
+    const Outcome p = evaluate("smooth-torus", 4000, 4., prior, noise);
+    EXPECT_LT(o.qsr.accuracy, (noise > 0.0005 ? 0.9 : 1.05) * p.qsr.accuracy) << "noise " << noise;
+    EXPECT_LT(o.qsr.coverage, 1.01 * p.qsr.coverage) << "noise " << noise;
+  }
+  const Outcome t = evaluate("knurled-torus", 5000, 4.);
+  const Outcome tp = evaluate("knurled-torus", 5000, 4., prior);
+  EXPECT_LT(t.qsr.accuracy, 1.02 * tp.qsr.accuracy);
 }
 
 TEST(EndToEnd, FilesRoundTrip)

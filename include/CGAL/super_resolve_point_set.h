@@ -70,6 +70,7 @@ struct Settings
   bool anisotropic_kernel = true; // the kernel longer along one-directional detail (ablation: false)
   bool wave_kernel = true;        // the waves of a periodic detail in the kernel (ablation: false)
   bool base_frames = true;        // quadrics fitted over three patch radii (ablation: false, over one)
+  bool similar_prior = false;     // the similar patches' samples as the kernel's prior mean (ablation: true)
   Kernel_parameters kernel;       // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
@@ -411,6 +412,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       std::vector<Weighted_sample> scratch;
       Height_field_workspace hf;
       Height_field field;
+      std::vector<Match> none;
     };
     std::vector<Ws> ws(threads);
     const std::vector<std::uint32_t> no_sets;
@@ -419,7 +421,13 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       if(!patches.patch_valid[i])
         return;
       Height_field& f = ws[t].field;
-      used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), matches[i], no_sets, surface.grid,
+      // The kernel field takes the similar patches' samples as its prior mean only when asked: the
+      // leave-one-out test that admits the prior patch by patch lets in priors that are worse, and
+      // without them the shapes are as accurate (the knurled torus at 0.1% noise 1% less) or more (10,000 points,
+      // period 4: up to 4% on the textures, 12% on the smooth torus at 0.01% noise and 28% at 0.1%; doc/results.md,
+      // session 12). The similar patches still set the fine grid (m_sr, from their weights).
+      std::vector<Match>& used = s.kernel_heights && !s.similar_prior ? ws[t].none : matches[i];
+      used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), used, no_sets, surface.grid,
                                          s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel);
       if(f.number_of_valid_bins() == 0)
         return;
@@ -665,9 +673,9 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
    Super-resolves a point set with oriented normals by exploiting its local self-similarities
    (QSR, \cgalCite{hamdi-cherif2018super}): each point's neighbourhood is described by a height field
    over its local quadric (fitted over three patch radii, so that it is the surface under the detail),
-   similar neighbourhoods are found all over the point set, a finer height field
-   is fitted around each point (a kernel regression of its own measurements, over those of its similar
-   neighbourhoods where they predict its own better), and the resulting surface is resampled into a
+   similar neighbourhoods are found all over the point set and set the resolution of a finer height
+   field, which is fitted around each point (a kernel regression of its own measurements, with the waves
+   of a periodic detail), and the resulting surface is resampled into a
    denser point set with normals, from candidates spread evenly over each input point's Voronoi cell.
 
    The input is not modified; the output points are new points on the super-resolved surface.
@@ -733,8 +741,11 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                          section 7.1), clamped to [`m_lr`, `3 m_lr`]}
      \cgalParamNEnd
      \cgalParamNBegin{maximum_number_of_similar_patches}
-       \cgalParamDescription{at most this many similar patches, the most similar, enhance each patch;
-                             `0` super-resolves each patch from its own points only (a local fit)}
+       \cgalParamDescription{at most this many similar patches, the most similar, are found for each
+                             patch; their similarity weights set the super-resolution grid (the fine
+                             heights are fitted to the patch's own points: the similar patches' points
+                             made them no more accurate, see doc/results.md); `0` keeps the fine grid
+                             at `m_lr`}
        \cgalParamType{unsigned int}
        \cgalParamDefault{`16`}
      \cgalParamNEnd

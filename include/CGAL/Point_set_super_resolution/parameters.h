@@ -97,9 +97,10 @@ struct Super_resolution_report
   /// patches whose similar-patch search reached its budget and kept the best found so far: many when
   /// the descriptors are alike (a texture finer than the sampling, or noise above the detail)
   std::size_t number_of_approximate_searches = 0;
-  /// patches whose super-resolved heights use their similar patches' samples: those where the similar
-  /// patches' field, as prior mean, predicts the patch's own samples better than without it
-  /// (leave-one-out); the others keep their own
+  /// patches whose super-resolved heights use their similar patches' samples (0 by default: the fine
+  /// heights are fitted to each patch's own samples, the similar patches set the fine grid; with the
+  /// internal `similar_prior` ablation, those where the similar patches' field, as prior mean, predicts
+  /// the patch's own samples better than without it by leave-one-out)
   std::size_t number_of_patches_using_similar_patches = 0;
   /// the kernel of the fine heights, chosen by leave-one-out (0: the local linear estimator)
   double kernel_length = 0;

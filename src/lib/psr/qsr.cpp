@@ -48,6 +48,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.anisotropic_kernel = o.anisotropic_kernel;
   s.wave_kernel = o.wave_kernel;
   s.base_frames = o.base_frames;
+  s.similar_prior = o.similar_prior;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

@@ -36,6 +36,7 @@ struct Qsr_options
   bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic (ablation)
   bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel (ablation)
   bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper (ablation)
+  bool similar_prior = false;     ///< true: the similar patches' samples as the kernel's prior mean (ablation)
   int threads = 0;                ///< 0: all cores
   std::function<bool(double)> callback;
   /// sees the intermediate results (the benchmark's --diagnose); does not change the result
