@@ -419,7 +419,7 @@ public:
     add("fine field, patch alone (central bins)", alone);
     {
       // oracle: each similar patch registered onto the truth
-      std::vector<double> lifted, fine, floor;
+      std::vector<double> lifted, fine, floor, alone_same;
       const PSRI::Grid_geometry tg = PSRI::sr_grid(s.patch_radius, s.sr_side);
       PSRI::Height_field truth;
       for(std::size_t i = 0; i < patches.size(); i += m_stride)
@@ -437,10 +437,14 @@ public:
           lift_in(f, m, lifted);
         }
         fine_field_errors(i, ms, fine);
+        fine_field_errors(i, {}, alone_same);
       }
       add("the truth as a fine field (the floor of the next two)", floor);
       add("lifted [registered onto the truth]", lifted);
       add("fine field [registered onto the truth]", fine);
+      // the patches with similar patches are not all the patches (those without are harder: the
+      // scan's border), so the patch alone on the same patches is the reference of the line above
+      add("fine field, patch alone, on the same patches", alone_same);
     }
   }
 
