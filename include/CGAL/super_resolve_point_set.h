@@ -412,7 +412,6 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       std::vector<Weighted_sample> scratch;
       Height_field_workspace hf;
       Height_field field;
-      std::vector<Match> none;
     };
     std::vector<Ws> ws(threads);
     const std::vector<std::uint32_t> no_sets;
@@ -426,7 +425,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       // without them the shapes are as accurate (the knurled torus at 0.1% noise 1% less) or more (10,000 points,
       // period 4: up to 4% on the textures, 12% on the smooth torus at 0.01% noise and 28% at 0.1%; doc/results.md,
       // session 12). The similar patches still set the fine grid (m_sr, from their weights).
-      std::vector<Match>& used = s.kernel_heights && !s.similar_prior ? ws[t].none : matches[i];
+      std::vector<Match> none;
+      std::vector<Match>& used = s.kernel_heights && !s.similar_prior ? none : matches[i];
       used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), used, no_sets, surface.grid,
                                          s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel);
       if(f.number_of_valid_bins() == 0)
