@@ -315,6 +315,59 @@ TEST(HeightField, WeightedMedianAndMean)
 // The local linear estimator is exact on a plane whatever the spread of the samples, where the
 // weighted mean is biased by the slope times the offset of the samples' centroid; on sparse samples
 // of a sine (about one sample per bin, as in a patch) it is more accurate than the mean, robust or not.
+// The fine fields are read between their bins (candidates, projection): on a sinusoid of 10 bins per
+// period, the crests that bilinear interpolation cuts are kept by bicubic_height(), which falls back to
+// bilinear_height() where one of its 16 bins is missing or at the grid's rim.
+TEST(HeightField, BicubicInterpolationKeepsTheCrestsOfAFineSinusoid)
+{
+  Grid_geometry g;
+  g.side = 13;
+  g.bin_width = 0.1;
+  const double amplitude = 0.1, period = 1.0;
+  auto f = [&](double u, double v) { return amplitude * std::sin(2 * pi * u / period + 0.3) + 0.02 * v; };
+  std::vector<float> h(g.size());
+  std::vector<std::uint8_t> valid(g.size(), 1);
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+      h[a * g.side + b] = static_cast<float>(f(g.centre(a), g.centre(b)));
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(g.centre(1), g.centre(g.side - 2));
+  double e_lin = 0, e_cub = 0;
+  for(int k = 0; k < 2000; ++k)
+  {
+    const double u = U(rng), v = U(rng);
+    double hl, hc;
+    ASSERT_TRUE(bilinear_height(g, h.data(), valid.data(), u, v, 0.25, hl));
+    ASSERT_TRUE(bicubic_height(g, h.data(), valid.data(), u, v, 0.25, hc));
+    e_lin += std::pow(hl - f(u, v), 2);
+    e_cub += std::pow(hc - f(u, v), 2);
+  }
+  e_lin = std::sqrt(e_lin / 2000);
+  e_cub = std::sqrt(e_cub / 2000);
+  std::printf("sinusoid of 10 bins per period: bilinear %.5f, bicubic %.5f (amplitude %.2f)\n", e_lin, e_cub,
+              amplitude);
+  EXPECT_GT(e_lin, 0.015 * amplitude);
+  EXPECT_LT(e_cub, 0.15 * e_lin);
+  EXPECT_LT(e_cub, 0.005 * amplitude);
+  // exact at the bins
+  double at_bin;
+  ASSERT_TRUE(bicubic_height(g, h.data(), valid.data(), g.centre(4), g.centre(7), 0.25, at_bin));
+  EXPECT_NEAR(at_bin, h[4 * g.side + 7], 1e-7);
+  // a missing bin among the 16, and the rim: bilinear
+  valid[6 * g.side + 6] = 0;
+  double hl, hc;
+  const double u = g.centre(5) + 0.03, v = g.centre(7) + 0.06; // its 16 bins, 4..7 x 6..9, hold (6, 6)
+  ASSERT_TRUE(bilinear_height(g, h.data(), valid.data(), u, v, 0.25, hl));
+  ASSERT_TRUE(bicubic_height(g, h.data(), valid.data(), u, v, 0.25, hc));
+  EXPECT_EQ(hl, hc);
+  const double rim = g.centre(0) + 0.04;
+  ASSERT_TRUE(bilinear_height(g, h.data(), valid.data(), rim, v, 0.25, hl));
+  ASSERT_TRUE(bicubic_height(g, h.data(), valid.data(), rim, v, 0.25, hc));
+  EXPECT_EQ(hl, hc);
+  double out;
+  EXPECT_FALSE(bicubic_height(g, h.data(), valid.data(), g.centre(0) - 0.2, v, 0.25, out));
+}
+
 TEST(HeightField, LocalLinearIsExactOnAPlaneAndBeatsTheMeanOnASparseSine)
 {
   Grid_geometry g;
@@ -774,6 +827,66 @@ TEST(PatchSynthesis, KernelHeightsBeatTheLocalPlaneAndSimilarPatchesNeverHurt)
               kp.length, kp.nugget, kernel.residue, linear.alone, kernel.alone, linear.similar, kernel.similar);
   EXPECT_LT(kernel.alone, 0.7 * linear.alone);
   EXPECT_LT(kernel.similar, linear.similar);
+}
+
+// A sampling gap is not a hole in the fine field: kernel_field() fits every bin within 1.5 spacings of a
+// sample (a gap 2.2 spacings wide, wider than 2 fine bins), where it keeps most of the detail, and none
+// farther from the data.
+TEST(PatchSynthesis, KernelFieldFillsASamplingGapAndStopsAtTheDataBorder)
+{
+  const double spacing = 1.;
+  Grid_geometry g;
+  g.side = 13;
+  g.bin_width = 0.4 * spacing; // the pipeline's fine grid at 4x: 13 bins over 5.2 spacings
+  auto f = [&](double u, double v) { return 0.2 * std::sin(2 * pi * u / (4 * spacing)) + 0.05 * v; };
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  std::vector<Weighted_sample> samples;
+  for(int a = -4; a <= 4; ++a)
+    for(int b = -4; b <= 4; ++b)
+    {
+      const double u = (a + jitter(rng)) * spacing, v = (b + jitter(rng)) * spacing;
+      // a gap around (0.8, 0.4), and no data beyond u = 1.5 on the side v < -1.5
+      if(std::hypot(u - 0.8, v - 0.4) < 1.1 * spacing || (u > 1.5 && v < -1.5))
+        continue;
+      samples.push_back(Weighted_sample{float(u), float(v), float(f(u, v)), 1.f});
+    }
+  Kernel_parameters kp;
+  kp.length = spacing;
+  kp.nugget = 1e-4;
+  kp.anisotropic = false;
+  kp.waves = false;
+  kp.spacing = spacing;
+  Height_field field;
+  Height_field_workspace ws;
+  kernel_field(samples, samples.size(), g, kp, false, field, ws);
+  double gap_error = 0, gap_height = 0;
+  int gap_bins = 0;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+    {
+      const double u = g.centre(a), v = g.centre(b);
+      double nearest = std::numeric_limits<double>::infinity();
+      for(const Weighted_sample& p : samples)
+        nearest = std::min(nearest, std::hypot(p.u - u, p.v - v));
+      const bool valid = field.valid[a * g.side + b] != 0;
+      if(nearest <= 1.5 * spacing)
+        EXPECT_TRUE(valid) << "bin " << a << " " << b << " at " << nearest << " of a sample";
+      else
+        EXPECT_FALSE(valid) << "bin " << a << " " << b << " at " << nearest << " of a sample";
+      if(valid && nearest > 2 * g.bin_width && std::hypot(u - 0.8, v - 0.4) < 1.1 * spacing)
+      {
+        gap_error += std::pow(field.height[a * g.side + b] - f(u, v), 2);
+        gap_height += std::pow(f(u, v), 2);
+        ++gap_bins;
+      }
+    }
+  ASSERT_GT(gap_bins, 4);
+  gap_error = std::sqrt(gap_error / gap_bins);
+  gap_height = std::sqrt(gap_height / gap_bins);
+  std::printf("%d bins of the gap farther than 2 bins from a sample: error %.4f, heights %.4f\n", gap_bins, gap_error,
+              gap_height);
+  EXPECT_LT(gap_error, 0.4 * gap_height); // measured 0.31
 }
 
 // The goal: similar patches that do not make a patch more accurate are not used. Not reached at the

@@ -62,6 +62,46 @@ inline bool bilinear_height(const Grid_geometry& grid, const float* h, const std
   return true;
 }
 
+/// Catmull-Rom (bicubic) interpolation at (u, v) of the heights `h` of `grid` where the 4 x 4 bins
+/// around (u, v) are valid in `valid`, bilinear_height() elsewhere. A fine field holds a detail of a few
+/// bins per period (a period of 4 input spacings is about 10 fine bins), where bilinear interpolation
+/// cuts the crests: on a sinusoid of 10 bins per period its error is 5% of the amplitude at the
+/// midpoints, Catmull-Rom's 0.4%.
+inline bool bicubic_height(const Grid_geometry& grid, const float* h, const std::uint8_t* valid, double u, double v,
+                           double min_weight, double& out)
+{
+  const int m = grid.side;
+  const double fi = grid.index(u), fj = grid.index(v);
+  if(fi >= 1 && fj >= 1 && fi < m - 2 && fj < m - 2)
+  {
+    const int i0 = static_cast<int>(fi), j0 = static_cast<int>(fj);
+    bool all_valid = true;
+    for(int di = -1; di <= 2 && all_valid; ++di)
+      for(int dj = -1; dj <= 2 && all_valid; ++dj)
+        all_valid = valid[(i0 + di) * m + j0 + dj] != 0;
+    if(all_valid)
+    {
+      auto weights = [](double t, double* w) {
+        const double t2 = t * t, t3 = t2 * t;
+        w[0] = 0.5 * (-t3 + 2 * t2 - t);
+        w[1] = 0.5 * (3 * t3 - 5 * t2 + 2);
+        w[2] = 0.5 * (-3 * t3 + 4 * t2 + t);
+        w[3] = 0.5 * (t3 - t2);
+      };
+      double wa[4], wb[4];
+      weights(fi - i0, wa);
+      weights(fj - j0, wb);
+      double sum = 0;
+      for(int di = 0; di < 4; ++di)
+        for(int dj = 0; dj < 4; ++dj)
+          sum += wa[di] * wb[dj] * h[(i0 + di - 1) * m + j0 + dj - 1];
+      out = sum;
+      return true;
+    }
+  }
+  return bilinear_height(grid, h, valid, u, v, min_weight, out);
+}
+
 /// Heights on a grid; a bin with `valid[b] == 0` had no support and must not be used.
 struct Height_field
 {

@@ -68,10 +68,11 @@ struct Super_resolved_surface
     return p.allFinite();
   }
 
-  /// the fine height of patch i at (u, v), where its valid bins weigh at least a quarter
+  /// the fine height of patch i at (u, v): bicubic where its 16 bins around are valid, else bilinear
+  /// where its valid bins weigh at least a quarter
   bool interpolate(std::size_t i, double u, double v, double& H) const
   {
-    return bilinear_height(grid, heights.data() + i * grid.size(), bin_valid.data() + i * grid.size(), u, v, 0.25, H);
+    return bicubic_height(grid, heights.data() + i * grid.size(), bin_valid.data() + i * grid.size(), u, v, 0.25, H);
   }
 
   struct Workspace
