@@ -550,7 +550,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   // a bin is fitted within 2 bins or 1.5 input spacings of a sample: within 2 bins only, the fine
   // grid of 13 bins (0.4 spacings each) left holes in the field wherever a sampling gap was wider than
   // 0.8 spacings, and the projection then fell back on flat bilinear steps there (a sinusoid-cylinder of
-  // 10,000 points at 0.01% noise: 0.000405 -> 0.000279 with bicubic_height(), coverage 6% better;
+  // 10,000 points at 0.01% noise: 0.000405 -> 0.000281 with bicubic_height(), coverage 6% better;
   // doc/results.md, session 13)
   const double support = std::max(2. * grid.bin_width, 1.5 * kp.spacing);
   const double support2 = support * support;
