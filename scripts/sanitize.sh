@@ -13,6 +13,8 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # two pipeline tests that run the same 2-directional scan four and five times (300 to 365 s each under
 # the sanitizers, the same code paths as the shorter interface and robustness tests), which the normal
 # build runs; and the choice of L1 frames on a heavily noisy scan (152 s under the sanitizers: two runs of
-# 1,500 points whose L1 fits LocalFrame.RobustFitRejectsOutliers runs here on its own)
+# 1,500 points whose L1 fits LocalFrame.RobustFitRejectsOutliers runs here on its own); and the runs of the
+# similar samples' merge (kernel fits of hundreds of samples per patch: minutes under the sanitizers),
+# whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here)
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "TexturedTorus|EndToEnd|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly"
+  -E "TexturedTorus|EndToEnd|SimilarSamples.Merged|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly"

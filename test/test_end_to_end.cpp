@@ -84,20 +84,24 @@ TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
 }
 
 // The comparison above gives the patch alone its own default grid (m_sr = m_lr, since it has no
-// similarity weights). At the same fine grid the two are equal today (knurled torus at 10,000 points:
-// 0.00164 with them, 0.00163 alone): the similar patches the descriptors find are not aligned with the
-// query's detail (doc/results.md, "Error budget"), and the kernel heights use them only as a prior that
-// the leave-one-out test mostly refuses. Enabled once similar patches beat the patch alone on equal
-// terms.
-TEST(EndToEnd, DISABLED_SimilarPatchesImproveOnThePatchAloneAtTheSameGrid)
+// similarity weights). At the same fine grid the default run and the patch alone are equal (knurled
+// torus at 10,000 points: 0.00164 with them, 0.00163 alone): the similar patches the descriptors find
+// are not aligned with the query's detail, and the kernel heights do not use them. With stage 4b (the
+// `merge_similar_samples` option: the similar patches found again on the fine fields in every
+// orientation, registered on them, and their samples merged into the kernel fit) the similar patches
+// beat the patch alone on equal terms (measured at 4,000 points, 0.01% noise: 0.000521 against
+// 0.000723 for the default run; doc/results.md, session 16).
+TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
 {
-  psr::Qsr_options with;
-  const Outcome w = evaluate("knurled-torus", 6000, 4., with);
+  psr::Qsr_options merged;
+  merged.merge_similar_samples = true;
+  const Outcome m = evaluate("knurled-torus", 6000, 4., merged);
   psr::Qsr_options alone;
   alone.max_similar = 0;
   alone.sr_bins = 13; // the grid the default run chooses on this shape
   const Outcome a = evaluate("knurled-torus", 6000, 4., alone);
-  EXPECT_LT(w.qsr.accuracy, a.qsr.accuracy);
+  EXPECT_LT(m.qsr.accuracy, 0.85 * a.qsr.accuracy);
+  EXPECT_LT(m.qsr.coverage, 1.03 * a.qsr.coverage); // covers as well: the refit changes the heights only
 }
 
 // The frames and the shapes of the kernel. The quadric frames fitted over three patch radii (the surface

@@ -258,6 +258,37 @@ TEST(Interface, IdenticalForOneAndTwoThreadsAndSequential)
   }
 }
 
+// merge_similar_samples: reported, deterministic for any thread count, monotone progress to 1
+TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
+{
+  const auto in = bumpy_sphere(2000, 8);
+  PSR::Super_resolution_report without, with;
+  run(in, PSR::parameters::report(&without).point_map(pm).normal_map(nm));
+  EXPECT_EQ(without.number_of_patches_with_merged_samples, 0u);
+  std::vector<double> seen;
+  const auto a = run(in, PSR::parameters::merge_similar_samples(true)
+                             .report(&with)
+                             .number_of_threads(2)
+                             .point_map(pm)
+                             .normal_map(nm)
+                             .callback(std::function<bool(double)>([&](double f) {
+                               seen.push_back(f);
+                               return true;
+                             })));
+  EXPECT_GT(with.number_of_patches_with_merged_samples, with.number_of_patches / 2);
+  EXPECT_GT(with.mean_number_of_merged_samples, 10.);
+  ASSERT_FALSE(seen.empty());
+  for(std::size_t i = 1; i < seen.size(); ++i)
+    EXPECT_GE(seen[i], seen[i - 1] - 1e-12);
+  EXPECT_DOUBLE_EQ(seen.back(), 1.);
+  const auto b =
+      run(in, PSR::parameters::merge_similar_samples(true).number_of_threads(1).point_map(pm).normal_map(nm));
+  ASSERT_FALSE(a.empty());
+  ASSERT_EQ(a.size(), b.size());
+  for(std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_EQ(a[i].first, b[i].first) << i;
+}
+
 TEST(Interface, InputIsNotModified)
 {
   const auto in = bumpy_sphere(2000, 9);

@@ -13,6 +13,7 @@
 #include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
 #include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
 #include <CGAL/Point_set_super_resolution/internal/Projection.h>
+#include <CGAL/Point_set_super_resolution/internal/Similar_samples.h>
 #include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
 
 #include <CGAL/Named_function_parameters.h>
@@ -66,12 +67,13 @@ struct Settings
   std::size_t output_count = 0; // 0: natural density
   bool robust = true;
   bool registration = true;
-  bool kernel_heights = true;     // fine fields by kernel regression (else local linear, similar patches merged)
-  bool anisotropic_kernel = true; // the kernel longer along one-directional detail (ablation: false)
-  bool wave_kernel = true;        // the waves of a periodic detail in the kernel (ablation: false)
-  bool base_frames = true;        // quadrics fitted over three patch radii (ablation: false, over one)
-  bool similar_prior = false;     // the similar patches' samples as the kernel's prior mean (ablation: true)
-  Kernel_parameters kernel;       // resolved by the pipeline when kernel_heights
+  bool kernel_heights = true;         // fine fields by kernel regression (else local linear, similar patches merged)
+  bool anisotropic_kernel = true;     // the kernel longer along one-directional detail (ablation: false)
+  bool wave_kernel = true;            // the waves of a periodic detail in the kernel (ablation: false)
+  bool base_frames = true;            // quadrics fitted over three patch radii (ablation: false, over one)
+  bool similar_prior = false;         // the similar patches' samples as the kernel's prior mean (ablation: true)
+  bool merge_similar_samples = false; // stage 4b: fine fields refitted with the similar patches' samples
+  Kernel_parameters kernel;           // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
 };
@@ -396,7 +398,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   stage_done("similar patches");
 
   // stage 4: super-resolved patches
-  progress.begin_stage(0.5, 0.25);
+  progress.begin_stage(0.5, s.merge_similar_samples ? 0.1 : 0.25);
   Super_resolved_surface surface;
   surface.patches = &patches;
   surface.centres = &index;
@@ -441,9 +443,27 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   if(progress.cancelled())
     return false;
   std::vector<std::vector<Match>>().swap(matches);
-  if(s.observer)
-    s.observer->super_resolved_patches(surface);
-  stage_done("super-resolved patches");
+  if(s.merge_similar_samples && s.kernel_heights && s.max_similar > 0)
+  {
+    stage_done("super-resolved patches");
+    // stage 4b: the similar patches found again on the fine fields, in every orientation, lend their samples
+    progress.begin_stage(0.6, 0.15);
+    const Similar_samples_summary merge =
+        merge_similar_samples(patches, surface, s.kernel, s.robust, Similar_samples_parameters(), threads, progress);
+    if(progress.cancelled())
+      return false;
+    report.number_of_patches_with_merged_samples = merge.patches_merged;
+    report.mean_number_of_merged_samples = merge.mean_similar_samples;
+    if(s.observer)
+      s.observer->super_resolved_patches(surface);
+    stage_done("merged similar samples");
+  }
+  else
+  {
+    if(s.observer)
+      s.observer->super_resolved_patches(surface);
+    stage_done("super-resolved patches");
+  }
 
   // stage 5: candidates projected onto the super-resolved surface
   progress.begin_stage(0.75, 0.2);
@@ -775,6 +795,18 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd
+     \cgalParamNBegin{merge_similar_samples}
+       \cgalParamDescription{after the fine fields, find each patch's similar patches again on them, in
+                             every orientation (descriptors invariant under turns and mirrors, then an
+                             exact comparison in 16 orientations, registered on the fine fields), and fit
+                             its fine field again on its own samples and those of its two most similar
+                             patches. More accurate where the detail repeats (textured shapes of 4,000
+                             points at 0.01% noise: 0.72 to 0.99 of the error without it) and 3 to 8 times
+                             slower; not in the paper, and not yet the default (a smooth torus at 0.1%
+                             noise is 3% less accurate with it)}
+       \cgalParamType{Boolean}
+       \cgalParamDefault{`false`}
+     \cgalParamNEnd
      \cgalParamNBegin{number_of_threads}
        \cgalParamDescription{threads used with `Parallel_tag`}
        \cgalParamType{unsigned int}
@@ -892,6 +924,7 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   }
   s.robust = choose_parameter(get_parameter(np, PSR::internal_np::robust), true);
   s.registration = choose_parameter(get_parameter(np, PSR::internal_np::registration), true);
+  s.merge_similar_samples = choose_parameter(get_parameter(np, PSR::internal_np::merge_similar_samples), false);
   {
     const long long v =
         static_cast<long long>(choose_parameter(get_parameter(np, PSR::internal_np::number_of_threads), 0));

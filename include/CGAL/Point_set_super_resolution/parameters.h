@@ -102,6 +102,10 @@ struct Super_resolution_report
   /// internal `similar_prior` ablation, those where the similar patches' field, as prior mean, predicts
   /// the patch's own samples better than without it by leave-one-out)
   std::size_t number_of_patches_using_similar_patches = 0;
+  /// patches whose fine heights were fitted again with the samples of their most similar patches,
+  /// found in every orientation (the named parameter `merge_similar_samples`; 0 without it)
+  std::size_t number_of_patches_with_merged_samples = 0;
+  double mean_number_of_merged_samples = 0; ///< similar patches' samples added per such patch
   /// the kernel of the fine heights, chosen by leave-one-out (0: the local linear estimator)
   double kernel_length = 0;
   double kernel_nugget = 0;
@@ -151,6 +155,10 @@ enum number_of_threads_t
 {
   number_of_threads
 };
+enum merge_similar_samples_t
+{
+  merge_similar_samples
+};
 enum report_t
 {
   report
@@ -188,7 +196,8 @@ struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
                       CGAL_PSR_add_named_parameter(robust_t, robust)
                           CGAL_PSR_add_named_parameter(registration_t, registration)
                               CGAL_PSR_add_named_parameter(number_of_threads_t, number_of_threads)
-                                  CGAL_PSR_add_named_parameter(report_t, report)
+                                  CGAL_PSR_add_named_parameter(merge_similar_samples_t, merge_similar_samples)
+                                      CGAL_PSR_add_named_parameter(report_t, report)
 #undef CGAL_PSR_add_named_parameter
 };
 
@@ -207,7 +216,8 @@ CGAL_PSR_add_free_parameter(patch_radius_t, patch_radius)
                     CGAL_PSR_add_free_parameter(robust_t, robust)
                         CGAL_PSR_add_free_parameter(registration_t, registration)
                             CGAL_PSR_add_free_parameter(number_of_threads_t, number_of_threads)
-                                CGAL_PSR_add_free_parameter(report_t, report)
+                                CGAL_PSR_add_free_parameter(merge_similar_samples_t, merge_similar_samples)
+                                    CGAL_PSR_add_free_parameter(report_t, report)
 #undef CGAL_PSR_add_free_parameter
 
     /// An empty chain to start from, so that every parameter can be appended with member syntax.

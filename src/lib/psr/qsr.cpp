@@ -49,6 +49,7 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   s.wave_kernel = o.wave_kernel;
   s.base_frames = o.base_frames;
   s.similar_prior = o.similar_prior;
+  s.merge_similar_samples = o.merge_similar_samples;
   s.threads = o.threads;
   s.observer = o.observer;
   Report local;

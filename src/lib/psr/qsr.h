@@ -32,12 +32,13 @@ struct Qsr_options
   std::size_t output_size = 0; ///< 0: natural density
   bool robust = true;
   bool registration = true;
-  bool kernel_heights = true;     ///< false: local linear heights of all similar patches' samples merged (ablation)
-  bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic (ablation)
-  bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel (ablation)
-  bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper (ablation)
-  bool similar_prior = false;     ///< true: the similar patches' samples as the kernel's prior mean (ablation)
-  int threads = 0;                ///< 0: all cores
+  bool kernel_heights = true;         ///< false: local linear heights of all similar patches' samples merged (ablation)
+  bool anisotropic_kernel = true;     ///< false: the kernel of the fine heights always isotropic (ablation)
+  bool wave_kernel = true;            ///< false: no waves of a periodic detail in the kernel (ablation)
+  bool base_frames = true;            ///< false: quadric frames over the patch radius, as in the paper (ablation)
+  bool similar_prior = false;         ///< true: the similar patches' samples as the kernel's prior mean (ablation)
+  bool merge_similar_samples = false; ///< the named parameter merge_similar_samples
+  int threads = 0;                    ///< 0: all cores
   std::function<bool(double)> callback;
   /// sees the intermediate results (the benchmark's --diagnose); does not change the result
   CGAL::Point_set_super_resolution::internal::Stage_observer* observer = nullptr;

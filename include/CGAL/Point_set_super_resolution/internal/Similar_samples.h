@@ -1,0 +1,528 @@
+// Copyright (c) 2026 The Point_set_super_resolution authors.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// Stage 4b (opt-in, `Settings::merge_similar_samples`): each fine field refitted on its own samples and
+// those of its two most similar patches, found again on the fine fields in every orientation.
+//
+// The first search (stage 3) compares descriptors in the frames' orientations only, which the quadric's
+// principal directions fix where the surface is curved and leave to chance where it is not: a bumpy
+// sphere's true twins are 6.65 of its 19 among its matches (doc/results.md, session 15). Here:
+// 1. each fine field is described by the magnitudes of its angular harmonics on rings around the centre,
+//    which do not change under a turn or a mirror of the (u, v) plane (invariant_descriptor());
+// 2. the `candidates` nearest in that descriptor (a CGAL kd-tree), the patches that overlap the query's
+//    excluded, are compared exactly: the query's fine field read at the low-resolution bin centres
+//    turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the variance
+//    of the difference, its mean being a height offset); the best orientation is registered
+//    (register_descriptors(): a shift within a bin and the height offset);
+// 3. the two best, by that distance where the kernel's nugget says the noise is high, by their fine
+//    fields' difference over the patch where it is low, lend their samples, lifted into the query's
+//    coordinates, to a new kernel fit of the query's fine field (the kernel as chosen by stage 4).
+// Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
+// the samples do not (multi-frame super-resolution's shift-and-add, on the samples).
+
+#ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILAR_SAMPLES_H
+#define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_SIMILAR_SAMPLES_H
+
+#include <CGAL/Point_set_super_resolution/internal/Parallel.h>
+#include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
+#include <CGAL/Point_set_super_resolution/internal/Projection.h>
+#include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+
+#include <CGAL/Euclidean_distance.h>
+#include <CGAL/Kd_tree.h>
+#include <CGAL/Orthogonal_k_neighbor_search.h>
+#include <CGAL/Search_traits.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+/// \cond SKIP_IN_MANUAL
+namespace CGAL {
+namespace Point_set_super_resolution {
+namespace internal {
+
+/// rings and harmonics of invariant_descriptor()
+constexpr int invariant_rings = 4;
+constexpr int invariant_harmonics = 7;
+constexpr int invariant_descriptor_size = invariant_rings * invariant_harmonics;
+
+/// A descriptor of the height field `height(u, v, H)` (false where it has none) over the disc of radius
+/// `half_width` that a turn or a mirror of the (u, v) plane does not change: on `invariant_rings` rings
+/// up to 0.95 `half_width`, 32 heights relative to the centre's, and the magnitudes of their angular
+/// harmonics 0 to `invariant_harmonics` - 1 (scaled so that the squared distance of two descriptors
+/// is the mean squared difference of their rings' harmonics). False without a centre height or where a
+/// ring misses more than a quarter of its heights (the missing ones take the ring's mean).
+template <typename Height> bool invariant_descriptor(const Height& height, double half_width, float* out)
+{
+  constexpr int angles = 32;
+  double centre = 0;
+  if(!height(0., 0., centre))
+    return false;
+  double ring[angles];
+  bool got[angles];
+  for(int r = 0; r < invariant_rings; ++r)
+  {
+    const double radius = 0.95 * half_width * (r + 1) / invariant_rings;
+    int missing = 0;
+    double sum = 0;
+    for(int a = 0; a < angles; ++a)
+    {
+      const double t = 2. * CGAL_PI * a / angles;
+      double H = 0;
+      got[a] = height(radius * std::cos(t), radius * std::sin(t), H);
+      if(!got[a])
+      {
+        ++missing;
+        continue;
+      }
+      ring[a] = H - centre;
+      sum += ring[a];
+    }
+    if(4 * missing > angles)
+      return false;
+    for(int a = 0; a < angles; ++a)
+      if(!got[a])
+        ring[a] = sum / (angles - missing);
+    for(int h = 0; h < invariant_harmonics; ++h)
+    {
+      double re = 0, im = 0;
+      for(int a = 0; a < angles; ++a)
+      {
+        const double t = 2. * CGAL_PI * a * h / angles;
+        re += ring[a] * std::cos(t);
+        im += ring[a] * std::sin(t);
+      }
+      out[r * invariant_harmonics + h] =
+          static_cast<float>(std::hypot(re, im) / angles * (h == 0 ? 1. : std::sqrt(2.)));
+    }
+  }
+  return true;
+}
+
+/// The linear map of orientation `o` in [0, 16): a turn by (o mod 8) pi / 8, mirrored (v -> -v first)
+/// for o >= 8; g = {g00, g01, g10, g11} row-major. With the half turn of the comparison this covers
+/// every turn by a multiple of pi / 8 and its mirror.
+inline std::array<double, 4> orientation_map(int o)
+{
+  const double phi = CGAL_PI * (o % 8) / 8., mirror = o >= 8 ? -1. : 1.;
+  const double c = std::cos(phi), s = std::sin(phi);
+  return {c, -s * mirror, s, c * mirror};
+}
+
+/// A similar patch found in every orientation, and how to lift its samples onto the query: a sample
+/// (u, v, h) goes to (x, y) = sign (u, v) + (du, dv) (sign -1 when `flipped`, the half turn), then to
+/// (g00 x + g10 y, g01 x + g11 y), at height h + dh.
+struct Oriented_match
+{
+  std::uint32_t patch = 0;
+  bool flipped = false;
+  double distance = 0; ///< RMS of the centred difference on the low-resolution grid
+  int orientation = 0; ///< of orientation_map(), g's index
+  std::array<double, 4> g{{1, 0, 0, 1}};
+  double du = 0, dv = 0, dh = 0;
+
+  void lift(double u, double v, double& lu, double& lv) const
+  {
+    const double sign = flipped ? -1. : 1.;
+    const double x = sign * u + du, y = sign * v + dv;
+    lu = g[0] * x + g[2] * y;
+    lv = g[1] * x + g[3] * y;
+  }
+  /// the inverse: where the query's (u, v) falls in the similar patch
+  void unlift(double u, double v, double& su, double& sv) const
+  {
+    const double sign = flipped ? -1. : 1.;
+    const double x = g[0] * u + g[1] * v - du, y = g[2] * u + g[3] * v - dv;
+    su = sign * x;
+    sv = sign * y;
+  }
+};
+
+/// The query field read at the bin centres of `grid` in the 16 orientations: `values[o * nb + k]` is
+/// the height at g_o applied to bin k's centre (valid in `valid`).
+template <typename Height>
+void oriented_readings(const Height& height, const Grid_geometry& grid, std::vector<float>& values,
+                       std::vector<std::uint8_t>& valid)
+{
+  const int nb = grid.size();
+  values.assign(16 * nb, 0.f);
+  valid.assign(16 * nb, 0);
+  for(int o = 0; o < 16; ++o)
+  {
+    const std::array<double, 4> g = orientation_map(o);
+    for(int a = 0; a < grid.side; ++a)
+      for(int b = 0; b < grid.side; ++b)
+      {
+        const double u = grid.centre(a), v = grid.centre(b);
+        double H = 0;
+        const int k = o * nb + a * grid.side + b;
+        valid[k] = height(g[0] * u + g[2] * v, g[1] * u + g[3] * v, H);
+        values[k] = valid[k] ? static_cast<float>(H) : 0.f;
+      }
+  }
+}
+
+/// The best orientation of descriptor `b` (the candidate read at the bin centres) against the query's
+/// oriented readings: the variance of the difference over the bins valid in both (at least half of
+/// them), minimised over the 16 orientations and the half turn. False when no orientation overlaps.
+inline bool best_orientation(const std::vector<float>& values, const std::vector<std::uint8_t>& valid, const float* b,
+                             const std::uint8_t* vb, int nb, int& orientation, bool& flipped, double& variance)
+{
+  variance = std::numeric_limits<double>::infinity();
+  for(int o = 0; o < 16; ++o)
+    for(int f = 0; f < 2; ++f)
+    {
+      double sum = 0, sum2 = 0;
+      int count = 0;
+      for(int k = 0; k < nb; ++k)
+      {
+        const int kb = f ? nb - 1 - k : k;
+        if(valid[o * nb + k] && vb[kb])
+        {
+          const double d = double(values[o * nb + k]) - double(b[kb]);
+          sum += d;
+          sum2 += d * d;
+          ++count;
+        }
+      }
+      if(2 * count < nb || count == 0)
+        continue;
+      const double mean = sum / count, v = std::max(0., sum2 / count - mean * mean);
+      if(v < variance)
+      {
+        variance = v;
+        orientation = o;
+        flipped = f == 1;
+      }
+    }
+  return std::isfinite(variance);
+}
+
+/// The mean squared difference, over the bins of `own` (fine field of patch `i` of `surface`, valid in
+/// `own_valid`) within `radius` of the centre, between it and the similar patch's fine field lifted by
+/// `m`; with `free_offset`, the height offset `m.dh` is set to the mean difference first (and the
+/// variance returned). Infinite where fewer than a quarter of those bins overlap.
+inline double lifted_field_difference(const Super_resolved_surface& surface, const float* own,
+                                      const std::uint8_t* own_valid, double radius, bool free_offset, Oriented_match& m)
+{
+  const Grid_geometry& g = surface.grid;
+  double sum = 0, sum2 = 0;
+  std::size_t count = 0, inside = 0;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+    {
+      const double u = g.centre(a), v = g.centre(b);
+      if(!own_valid[a * g.side + b] || u * u + v * v > radius * radius)
+        continue;
+      ++inside;
+      double su, sv, H;
+      m.unlift(u, v, su, sv);
+      if(!surface.interpolate(m.patch, su, sv, H))
+        continue;
+      const double d = own[a * g.side + b] - H;
+      sum += d;
+      sum2 += d * d;
+      ++count;
+    }
+  if(count == 0 || 4 * count < inside)
+    return std::numeric_limits<double>::infinity();
+  const double mean = sum / double(count);
+  if(free_offset)
+  {
+    m.dh = mean;
+    return std::max(0., sum2 / double(count) - mean * mean);
+  }
+  return sum2 / double(count) - 2. * m.dh * mean + m.dh * m.dh;
+}
+
+/// Refines the registration of `m` on the fine fields: a turn within the orientations' step (pi / 8)
+/// and a shift within half a low-resolution bin `step`, by a pattern search on
+/// lifted_field_difference() (the height offset free). Returns the refined difference.
+inline double refine_on_fine_fields(const Super_resolved_surface& surface, const float* own,
+                                    const std::uint8_t* own_valid, double radius, double step, Oriented_match& m)
+{
+  const std::array<double, 4> g0 = m.g;
+  auto turned = [&](double delta) {
+    // A' = A R(delta), A = [[g0, g2], [g1, g3]]
+    const double c = std::cos(delta), s = std::sin(delta);
+    return std::array<double, 4>{g0[0] * c + g0[2] * s, g0[1] * c + g0[3] * s, -g0[0] * s + g0[2] * c,
+                                 -g0[1] * s + g0[3] * c};
+  };
+  double p[3] = {0., m.du, m.dv};
+  auto cost = [&](const double* q) {
+    Oriented_match t = m;
+    t.g = turned(q[0]);
+    t.du = q[1];
+    t.dv = q[2];
+    const double e = lifted_field_difference(surface, own, own_valid, radius, true, t);
+    return std::make_pair(e, t.dh);
+  };
+  std::pair<double, double> best = cost(p);
+  for(double scale = 0.5; scale > 0.003; scale *= 0.5)
+  {
+    const double steps[3] = {scale * CGAL_PI / 8., scale * step, scale * step};
+    for(int pass = 0; pass < 4; ++pass)
+    {
+      bool improved = false;
+      for(int k = 0; k < 3; ++k)
+        for(double sign : {1., -1.})
+        {
+          double q[3] = {p[0], p[1], p[2]};
+          q[k] += sign * steps[k];
+          const std::pair<double, double> e = cost(q);
+          if(e.first < best.first)
+          {
+            best = e;
+            std::copy(q, q + 3, p);
+            improved = true;
+          }
+        }
+      if(!improved)
+        break;
+    }
+  }
+  if(std::isfinite(best.first))
+  {
+    m.g = turned(p[0]);
+    m.du = p[1];
+    m.dv = p[2];
+    m.dh = best.second;
+  }
+  return best.first;
+}
+
+/// a patch's invariant descriptor in the kd-tree of the candidates
+struct Invariant_entry
+{
+  const double* c;
+  std::uint32_t patch;
+};
+struct Invariant_coordinates
+{
+  typedef const double* result_type;
+  const double* operator()(const Invariant_entry& e) const { return e.c; }
+  const double* operator()(const Invariant_entry& e, int) const { return e.c + invariant_descriptor_size; }
+};
+typedef CGAL::Search_traits<double, Invariant_entry, const double*, Invariant_coordinates,
+                            CGAL::Dimension_tag<invariant_descriptor_size>>
+    Invariant_traits;
+
+struct Similar_samples_parameters
+{
+  std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
+  std::size_t kept = 16;        ///< best by the exact comparison, ranked again for the merge
+  std::size_t merged = 2;       ///< similar patches whose samples are merged
+  /// the patches to refit (all the valid ones when null); every valid patch can lend its samples
+  const std::vector<std::uint8_t>* refit = nullptr;
+};
+
+/// What the stage did, for the report.
+struct Similar_samples_summary
+{
+  std::size_t patches_merged = 0;
+  double mean_similar_samples = 0; ///< lifted samples added per merged patch
+};
+
+/// Stage 4b: refits the fine fields of `surface` on their own samples and those of their most similar
+/// patches, found in every orientation (see the file's comment). `kp` is the kernel stage 4 used.
+inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, Super_resolved_surface& surface,
+                                                     const Kernel_parameters& kp, bool robust,
+                                                     const Similar_samples_parameters& sp, int threads,
+                                                     Progress& progress)
+{
+  Similar_samples_summary summary;
+  const std::size_t n = patches.size();
+  const Grid_geometry& g = surface.grid;
+  const Grid_geometry& lg = patches.lr_grid;
+  const int nsr = g.size(), nb = lg.size();
+  const double half = 0.5 * g.side * g.bin_width;
+  // patches closer than this overlap the query's and share its samples
+  const double overlap = 2. * (half + 1.5 * lg.bin_width);
+  const double stage_start = progress.stage_start(), stage_width = progress.stage_width();
+  auto field = [&](std::size_t i) {
+    return [&surface, i](double u, double v, double& H) { return surface.interpolate(i, u, v, H); };
+  };
+
+  // 1. each fine field read at the low-resolution centres, and its invariant descriptor
+  progress.begin_stage(stage_start, 0.05 * stage_width);
+  std::vector<float> coarse(n * nb, 0.f);
+  std::vector<std::uint8_t> coarse_valid(n * nb, 0);
+  std::vector<std::array<double, invariant_descriptor_size>> inv(n);
+  std::vector<std::uint8_t> inv_ok(n, 0);
+  parallel_for(n, threads, progress, [&](std::size_t i, int) {
+    if(!surface.patch_valid[i])
+      return;
+    const auto h = field(i);
+    for(int a = 0; a < lg.side; ++a)
+      for(int b = 0; b < lg.side; ++b)
+      {
+        double H = 0;
+        const std::size_t k = i * nb + a * lg.side + b;
+        coarse_valid[k] = h(lg.centre(a), lg.centre(b), H);
+        coarse[k] = coarse_valid[k] ? static_cast<float>(H) : 0.f;
+      }
+    float d[invariant_descriptor_size];
+    if(!invariant_descriptor(h, half - 0.5 * g.bin_width, d))
+      return;
+    std::copy(d, d + invariant_descriptor_size, inv[i].begin());
+    inv_ok[i] = 1;
+  });
+  if(progress.cancelled())
+    return summary;
+
+  // 2. the candidates in a kd-tree of the invariant descriptors
+  typedef Invariant_entry Entry;
+  typedef CGAL::Orthogonal_k_neighbor_search<Invariant_traits> Knn;
+  typedef Knn::Tree Tree;
+  std::vector<Entry> entries;
+  for(std::size_t i = 0; i < n; ++i)
+    if(inv_ok[i])
+      entries.push_back(Entry{inv[i].data(), static_cast<std::uint32_t>(i)});
+  if(entries.size() < 2)
+    return summary;
+  Tree tree(entries.begin(), entries.end());
+  tree.build();
+
+  const bool rank_by_field = kp.nugget < 0.01;
+  std::vector<float> merged_heights = surface.heights;
+  std::vector<std::uint8_t> merged(n, 0);
+  std::vector<std::size_t> added(n, 0);
+  struct Workspace
+  {
+    std::vector<float> values;
+    std::vector<std::uint8_t> valid;
+    std::vector<Oriented_match> found;
+    std::vector<Weighted_sample> samples;
+    Height_field field;
+    Height_field_workspace hw;
+  };
+  std::vector<Workspace> ws(threads);
+  progress.begin_stage(stage_start + 0.05 * stage_width, 0.95 * stage_width);
+  parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+    if(!inv_ok[i] || (sp.refit && !(*sp.refit)[i]))
+      return;
+    Workspace& w = ws[t];
+    const Vec3& origin = patches.frames[i].origin;
+    std::vector<std::uint32_t> near;
+    surface.centres->radius_query(origin, overlap, near);
+    Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
+    Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + near.size() + 1)));
+    oriented_readings(field(i), lg, w.values, w.valid);
+    w.found.clear();
+    std::size_t compared = 0;
+    for(auto it = search.begin(); it != search.end() && compared < sp.candidates; ++it)
+    {
+      const std::uint32_t j = it->first.patch;
+      if(j == i || (patches.frames[j].origin - origin).norm() < overlap)
+        continue;
+      ++compared;
+      int o = 0;
+      bool flipped = false;
+      double variance = 0;
+      if(!best_orientation(w.values, w.valid, coarse.data() + j * nb, coarse_valid.data() + j * nb, nb, o, flipped,
+                           variance))
+        continue;
+      Oriented_match m;
+      m.patch = j;
+      m.flipped = flipped;
+      m.distance = std::sqrt(variance);
+      m.orientation = o;
+      m.g = orientation_map(o);
+      w.found.push_back(m);
+    }
+    const auto by_distance = [](const Oriented_match& x, const Oriented_match& y) {
+      return x.distance < y.distance || (x.distance == y.distance && x.patch < y.patch);
+    };
+    if(w.found.size() > sp.kept)
+    {
+      std::partial_sort(w.found.begin(), w.found.begin() + sp.kept, w.found.end(), by_distance);
+      w.found.resize(sp.kept);
+    }
+    else
+      std::sort(w.found.begin(), w.found.end(), by_distance);
+    const float* own = surface.heights.data() + i * nsr;
+    const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
+    std::vector<double> rank(w.found.size());
+    for(std::size_t k = 0; k < w.found.size(); ++k)
+    {
+      Oriented_match& m = w.found[k];
+      const int o = m.orientation;
+      Match r;
+      register_descriptors(w.values.data() + o * nb, w.valid.data() + o * nb, coarse.data() + m.patch * nb,
+                           coarse_valid.data() + m.patch * nb, lg, m.flipped, r);
+      m.du = r.du;
+      m.dv = r.dv;
+      m.dh = r.dh;
+      rank[k] = m.distance;
+      if(rank_by_field)
+        rank[k] = lifted_field_difference(surface, own, own_valid, half, false, m);
+    }
+    std::vector<std::size_t> order(w.found.size());
+    for(std::size_t k = 0; k < order.size(); ++k)
+      order[k] = k;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return rank[x] < rank[y]; });
+
+    // 3. the kernel fit of the own samples and the lifted samples of the best
+    w.samples.clear();
+    for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
+      w.samples.push_back(Weighted_sample{patches.samples[k].u, patches.samples[k].v, patches.samples[k].h, 1.f});
+    const std::size_t own_count = w.samples.size();
+    const double reach = half + kp.length;
+    std::size_t used = 0;
+    for(std::size_t k = 0; k < order.size() && used < sp.merged; ++k)
+    {
+      if(!std::isfinite(rank[order[k]]))
+        continue;
+      Oriented_match& m = w.found[order[k]];
+      if(!std::isfinite(refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m)))
+        continue;
+      ++used;
+      for(std::size_t s = patches.sample_offset[m.patch]; s < patches.sample_offset[m.patch + 1]; ++s)
+      {
+        double lu, lv;
+        m.lift(patches.samples[s].u, patches.samples[s].v, lu, lv);
+        if(std::abs(lu) > reach || std::abs(lv) > reach)
+          continue;
+        w.samples.push_back(Weighted_sample{static_cast<float>(lu), static_cast<float>(lv),
+                                            static_cast<float>(patches.samples[s].h + m.dh), 1.f});
+      }
+    }
+    if(used == 0)
+      return;
+    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw);
+    if(w.field.valid.size() != static_cast<std::size_t>(nsr))
+      return;
+    bool any = false;
+    for(int b = 0; b < nsr; ++b)
+      if(w.field.valid[b] && own_valid[b])
+      {
+        merged_heights[i * nsr + b] = w.field.height[b];
+        any = true;
+      }
+    merged[i] = any;
+    added[i] = w.samples.size() - own_count;
+  });
+  if(progress.cancelled())
+    return summary;
+  surface.heights.swap(merged_heights);
+  double total = 0;
+  for(std::size_t i = 0; i < n; ++i)
+    if(merged[i])
+    {
+      ++summary.patches_merged;
+      total += double(added[i]);
+    }
+  summary.mean_similar_samples = summary.patches_merged ? total / double(summary.patches_merged) : 0.;
+  return summary;
+}
+
+} // namespace internal
+} // namespace Point_set_super_resolution
+} // namespace CGAL
+/// \endcond
+
+#endif
