@@ -169,6 +169,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
       o.base_frames = false;
     else if(method == "QSR (similar patches' prior)")
       o.similar_prior = true;
+    else if(method == "QSR (merged similar samples)")
+      o.merge_similar_samples = true;
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -327,7 +329,7 @@ void ablation(const Config& cfg)
   print_rows(compare(c,
                      {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
                       "QSR (least squares)", "QSR (isotropic kernel)", "QSR (no waves)", "QSR (paper's frames)",
-                      "QSR (similar patches' prior)", "local fit"},
+                      "QSR (similar patches' prior)", "QSR (merged similar samples)", "local fit"},
                      cfg, 4 * c.input.size()),
              c.diagonal);
 }

@@ -122,6 +122,10 @@ int main(int argc, char** argv)
                                   : ", least squares (frames")
                 << ": median quadric residual " << report.median_frame_residual << " spacings)"
                 << (report.registration ? ", registered" : "") << ", " << report.number_of_threads << " threads\n";
+      if(report.number_of_patches_with_merged_samples)
+        std::cout << "merged similar samples: " << report.number_of_patches_with_merged_samples
+                  << " patches refitted with " << report.mean_number_of_merged_samples
+                  << " samples of their similar patches each\n";
       if(report.number_of_duplicate_points)
         std::cout << "warning: ignored " << report.number_of_duplicate_points << " duplicated points\n";
       if(report.number_of_approximate_searches * 10 > report.number_of_patches)

@@ -24,6 +24,9 @@ check "binary ply output with an exact size" "[ $rc -eq 0 ] && head -c 300 '$dir
 "$tool" "$dir/out.ply" -o "$dir/again.xyz" --quiet --output-size 20000; rc=$?
 check "reads its own ply" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/again.xyz') -eq 20000 ]"
 
+out=$("$tool" "$dir/in.xyz" -o "$dir/merged.xyz" --merge-similar 2>&1); rc=$?
+check "merges similar samples with --merge-similar, and says so" "[ $rc -eq 0 ] && [ -s '$dir/merged.xyz' ] && echo \"\$out\" | grep -q 'merged similar samples: [1-9]'"
+
 # an output far smaller than the input: resampling by quarters, not one elimination whose neighbourhoods
 # hold every candidate (it took 20 s for one point from 2,000 and grows as the cube)
 for size in 1 10; do

@@ -32,6 +32,8 @@ const char* const tool_usage =
     "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
+    "  --merge-similar        refit each fine field with its two most similar patches' samples, found\n"
+    "                         in every orientation (more accurate on repeated detail, 3 to 8x slower)\n"
     "  --quiet                print nothing but errors\n"
     "  -h, --help             this help\n";
 
@@ -104,6 +106,8 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
       o.robust = false;
     else if(a == "--no-registration")
       o.registration = false;
+    else if(a == "--merge-similar")
+      o.merge_similar_samples = true;
     else if(a == "--quiet")
       t.quiet = true;
     else if(!a.empty() && a[0] == '-')
