@@ -801,7 +801,7 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                              exact comparison in 16 orientations, registered on the fine fields), and fit
                              its fine field again on its own samples and those of its two most similar
                              patches. More accurate where the detail repeats (textured shapes of 4,000
-                             points at 0.01% noise: 0.72 to 0.99 of the error without it) and 3 to 8 times
+                             points at 0.01% noise: 0.72 to 0.99 of the error without it) and 2.5 to 8.5 times
                              slower; not in the paper, and not yet the default (a smooth torus at 0.1%
                              noise is 3% less accurate with it)}
        \cgalParamType{Boolean}
