@@ -5,13 +5,14 @@
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
-//                              [--noise PERCENT] [--by-distance]
+//                              [--noise PERCENT] [--by-distance] [--merged-row]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
 // --mesh adds FILE to the table of every shape.
 // --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
 // --by-distance adds to each table the output's share and RMS error by distance to the nearest input
 // point (where the error is: between the samples, or on them).
+// --merged-row adds to the --shapes table QSR with the named parameter merge_similar_samples.
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -47,6 +48,7 @@ struct Config
   double noise = 0.0001;         ///< of the diagonal, in the --shapes and --ablation tables
   std::string shape = "bumpy-sphere";
   bool by_distance = false;        ///< the error by distance to the nearest input point, in the tables
+  bool merged_row = false;         ///< the --shapes table also runs QSR with merge_similar_samples
   std::vector<std::string> meshes; ///< added to the table of every shape
   psr::Qsr_options qsr;            ///< base options of every QSR run (grid sides, radii)
 };
@@ -345,8 +347,10 @@ void shapes_table(const Config& cfg)
   {
     Case c = make_case(name, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
     std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
-    print_rows(compare(c, {"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"}, cfg, 4 * c.input.size()),
-               c.diagonal);
+    std::vector<std::string> methods{"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"};
+    if(cfg.merged_row)
+      methods.insert(methods.begin() + 1, "QSR (merged similar samples)");
+    print_rows(compare(c, methods, cfg, 4 * c.input.size()), c.diagonal);
   }
 }
 
@@ -578,6 +582,8 @@ int main(int argc, char** argv)
       cfg.quick = true;
     else if(a == "--by-distance")
       cfg.by_distance = true;
+    else if(a == "--merged-row")
+      cfg.merged_row = true;
     else if(a == "--table1")
       t1 = true;
     else if(a == "--table2")
