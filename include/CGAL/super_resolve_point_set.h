@@ -397,8 +397,9 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     s.observer->similar_patches(s, patches, index, matches);
   stage_done("similar patches");
 
-  // stage 4: super-resolved patches
-  progress.begin_stage(0.5, s.merge_similar_samples ? 0.1 : 0.25);
+  // stage 4: super-resolved patches (and 4b, when asked, shares its span of the progress)
+  const bool merge = s.merge_similar_samples && s.kernel_heights && s.max_similar > 0;
+  progress.begin_stage(0.5, merge ? 0.1 : 0.25);
   Super_resolved_surface surface;
   surface.patches = &patches;
   surface.centres = &index;
@@ -443,27 +444,21 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   if(progress.cancelled())
     return false;
   std::vector<std::vector<Match>>().swap(matches);
-  if(s.merge_similar_samples && s.kernel_heights && s.max_similar > 0)
+  if(merge)
   {
     stage_done("super-resolved patches");
     // stage 4b: the similar patches found again on the fine fields, in every orientation, lend their samples
     progress.begin_stage(0.6, 0.15);
-    const Similar_samples_summary merge =
+    const Similar_samples_summary summary =
         merge_similar_samples(patches, surface, s.kernel, s.robust, Similar_samples_parameters(), threads, progress);
     if(progress.cancelled())
       return false;
-    report.number_of_patches_with_merged_samples = merge.patches_merged;
-    report.mean_number_of_merged_samples = merge.mean_similar_samples;
-    if(s.observer)
-      s.observer->super_resolved_patches(surface);
-    stage_done("merged similar samples");
+    report.number_of_patches_with_merged_samples = summary.patches_merged;
+    report.mean_number_of_merged_samples = summary.mean_similar_samples;
   }
-  else
-  {
-    if(s.observer)
-      s.observer->super_resolved_patches(surface);
-    stage_done("super-resolved patches");
-  }
+  if(s.observer)
+    s.observer->super_resolved_patches(surface);
+  stage_done(merge ? "merged similar samples" : "super-resolved patches");
 
   // stage 5: candidates projected onto the super-resolved surface
   progress.begin_stage(0.75, 0.2);

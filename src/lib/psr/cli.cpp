@@ -33,7 +33,7 @@ const char* const tool_usage =
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
     "  --merge-similar        refit each fine field with its two most similar patches' samples, found\n"
-    "                         in every orientation (more accurate on repeated detail, 3 to 8x slower)\n"
+    "                         in every orientation (more accurate on repeated detail, 2.5 to 8.5x slower)\n"
     "  --quiet                print nothing but errors\n"
     "  -h, --help             this help\n";
 

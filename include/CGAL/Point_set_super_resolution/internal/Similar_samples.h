@@ -397,6 +397,7 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
     std::vector<std::uint8_t> valid;
     std::vector<Oriented_match> found;
     std::vector<Weighted_sample> samples;
+    std::vector<std::uint32_t> near;
     Height_field field;
     Height_field_workspace hw;
   };
@@ -407,10 +408,9 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       return;
     Workspace& w = ws[t];
     const Vec3& origin = patches.frames[i].origin;
-    std::vector<std::uint32_t> near;
-    surface.centres->radius_query(origin, overlap, near);
+    surface.centres->radius_query(origin, overlap, w.near);
     Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
-    Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + near.size() + 1)));
+    Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
     oriented_readings(field(i), lg, w.values, w.valid);
     w.found.clear();
     std::size_t compared = 0;
