@@ -5,7 +5,8 @@
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
-//                              [--noise PERCENT] [--by-distance] [--merged-row]
+//                              [--noise PERCENT] [--by-distance] [--merged-row] [--methods LIST]
+//                              [--merge-similar]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
 // --mesh adds FILE to the table of every shape.
@@ -13,6 +14,9 @@
 // --by-distance adds to each table the output's share and RMS error by distance to the nearest input
 // point (where the error is: between the samples, or on them).
 // --merged-row adds to the --shapes table QSR with the named parameter merge_similar_samples.
+// --methods replaces the methods of the --shapes and --ablation tables by LIST, comma-separated (for example
+// "QSR,QSR (merged similar samples)"): a shorter run when only those rows are compared.
+// --merge-similar sets merge_similar_samples in every QSR run (the --diagnose budget of the merge).
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -32,6 +36,7 @@
 #include <iostream>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 #include <string>
 #include <vector>
@@ -47,10 +52,11 @@ struct Config
   double period_in_spacings = 4; ///< texture period, in input spacings
   double noise = 0.0001;         ///< of the diagonal, in the --shapes and --ablation tables
   std::string shape = "bumpy-sphere";
-  bool by_distance = false;        ///< the error by distance to the nearest input point, in the tables
-  bool merged_row = false;         ///< the --shapes table also runs QSR with merge_similar_samples
-  std::vector<std::string> meshes; ///< added to the table of every shape
-  psr::Qsr_options qsr;            ///< base options of every QSR run (grid sides, radii)
+  bool by_distance = false;         ///< the error by distance to the nearest input point, in the tables
+  bool merged_row = false;          ///< the --shapes table also runs QSR with merge_similar_samples
+  std::vector<std::string> meshes;  ///< added to the table of every shape
+  std::vector<std::string> methods; ///< the --shapes and --ablation tables' methods, if given
+  psr::Qsr_options qsr;             ///< base options of every QSR run (grid sides, radii)
 };
 
 struct Case
@@ -173,6 +179,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
       o.similar_prior = true;
     else if(method == "QSR (merged similar samples)")
       o.merge_similar_samples = true;
+    else if(method != "QSR")
+      throw std::invalid_argument("unknown method '" + method + "'");
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -328,12 +336,20 @@ void ablation(const Config& cfg)
   std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise %g%%, output 4x\n\n", cfg.shape.c_str(),
               cfg.points, cfg.period_in_spacings, 100 * cfg.noise);
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
-  print_rows(compare(c,
-                     {"QSR", "QSR (patch alone)", "QSR (local linear merge)", "QSR (no registration)",
-                      "QSR (least squares)", "QSR (isotropic kernel)", "QSR (no waves)", "QSR (paper's frames)",
-                      "QSR (similar patches' prior)", "QSR (merged similar samples)", "local fit"},
-                     cfg, 4 * c.input.size()),
-             c.diagonal);
+  std::vector<std::string> methods{"QSR",
+                                   "QSR (patch alone)",
+                                   "QSR (local linear merge)",
+                                   "QSR (no registration)",
+                                   "QSR (least squares)",
+                                   "QSR (isotropic kernel)",
+                                   "QSR (no waves)",
+                                   "QSR (paper's frames)",
+                                   "QSR (similar patches' prior)",
+                                   "QSR (merged similar samples)",
+                                   "local fit"};
+  if(!cfg.methods.empty())
+    methods = cfg.methods;
+  print_rows(compare(c, methods, cfg, 4 * c.input.size()), c.diagonal);
 }
 
 void shapes_table(const Config& cfg)
@@ -350,6 +366,8 @@ void shapes_table(const Config& cfg)
     std::vector<std::string> methods{"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"};
     if(cfg.merged_row)
       methods.insert(methods.begin() + 1, "QSR (merged similar samples)");
+    if(!cfg.methods.empty())
+      methods = cfg.methods;
     print_rows(compare(c, methods, cfg, 4 * c.input.size()), c.diagonal);
   }
 }
@@ -584,6 +602,15 @@ int main(int argc, char** argv)
       cfg.by_distance = true;
     else if(a == "--merged-row")
       cfg.merged_row = true;
+    else if(a == "--merge-similar")
+      cfg.qsr.merge_similar_samples = true;
+    else if(a == "--methods")
+    {
+      std::stringstream list(value());
+      for(std::string m; std::getline(list, m, ',');)
+        if(!m.empty())
+          cfg.methods.push_back(m);
+    }
     else if(a == "--table1")
       t1 = true;
     else if(a == "--table2")
@@ -624,6 +651,26 @@ int main(int argc, char** argv)
       return 2;
     }
   }
+  const std::vector<std::string> known{"QSR",
+                                       "QSR (patch alone)",
+                                       "QSR (local linear merge)",
+                                       "QSR (no registration)",
+                                       "QSR (least squares)",
+                                       "QSR (isotropic kernel)",
+                                       "QSR (no waves)",
+                                       "QSR (paper's frames)",
+                                       "QSR (similar patches' prior)",
+                                       "QSR (merged similar samples)",
+                                       "APSS",
+                                       "RIMLS",
+                                       "EAR",
+                                       "local fit"};
+  for(const std::string& m : cfg.methods)
+    if(std::find(known.begin(), known.end(), m) == known.end())
+    {
+      std::cerr << "super_resolution_benchmark: unknown method '" << m << "' in --methods\n";
+      return 2;
+    }
   if(cfg.quick)
     cfg.points = std::min<std::size_t>(cfg.points, 4000);
   if(!t1 && !t2 && !ts && !ta && !td)

@@ -27,6 +27,10 @@ gtest_discover_tests(test_evaluation DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
 if(TARGET super_resolution_benchmark)
 add_test(NAME benchmark_quick COMMAND $<TARGET_FILE:super_resolution_benchmark> --quick --ablation)
 set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)
+# --methods gives the rows asked for and refuses a name it does not know
+add_test(NAME benchmark_methods COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/benchmark_methods_test.sh
+                                        $<TARGET_FILE:super_resolution_benchmark>)
+set_tests_properties(benchmark_methods PROPERTIES TIMEOUT 300)
 
 # Table 2 in quick size: the quadric+height descriptor finds more cross-shape similar patches than the
 # plane+height one, at every similarity radius.
