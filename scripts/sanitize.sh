@@ -15,6 +15,9 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # build runs; and the choice of L1 frames on a heavily noisy scan (152 s under the sanitizers: two runs of
 # 1,500 points whose L1 fits LocalFrame.RobustFitRejectsOutliers runs here on its own); and the runs of the
 # similar samples' merge (kernel fits of hundreds of samples per patch: minutes under the sanitizers),
-# whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here)
+# whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here); and the two
+# longest stage comparisons (42 and 18 s in the normal build: the search and the fine fields on
+# sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
+# PatchSynthesis.KernelHeights* run here on smaller inputs
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "TexturedTorus|EndToEnd|SimilarSamples.Merged|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly"

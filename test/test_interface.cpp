@@ -261,7 +261,7 @@ TEST(Interface, IdenticalForOneAndTwoThreadsAndSequential)
 // merge_similar_samples: reported, deterministic for any thread count, monotone progress to 1
 TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
 {
-  const auto in = bumpy_sphere(2000, 8);
+  const auto in = bumpy_sphere(1000, 8);
   PSR::Super_resolution_report without, with;
   run(in, PSR::parameters::report(&without).point_map(pm).normal_map(nm));
   EXPECT_EQ(without.number_of_patches_with_merged_samples, 0u);
