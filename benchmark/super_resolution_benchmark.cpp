@@ -134,6 +134,28 @@ double seconds_since(std::chrono::steady_clock::time_point t0)
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+/// The QSR rows of the tables, in the --ablation table's order: a name and what it changes in the
+/// options (nothing for QSR itself).
+typedef std::pair<std::string, std::function<void(psr::Qsr_options&)>> Qsr_variant;
+const std::vector<Qsr_variant>& qsr_variants()
+{
+  static const std::vector<Qsr_variant> variants{
+      {"QSR", [](psr::Qsr_options&) {}},
+      {"QSR (patch alone)", [](psr::Qsr_options& o) { o.max_similar = 0; }},
+      {"QSR (local linear merge)", [](psr::Qsr_options& o) { o.kernel_heights = false; }},
+      {"QSR (no registration)", [](psr::Qsr_options& o) { o.registration = false; }},
+      {"QSR (least squares)", [](psr::Qsr_options& o) { o.robust = false; }},
+      {"QSR (isotropic kernel)", [](psr::Qsr_options& o) { o.anisotropic_kernel = false; }},
+      {"QSR (no waves)", [](psr::Qsr_options& o) { o.wave_kernel = false; }},
+      {"QSR (paper's frames)", [](psr::Qsr_options& o) { o.base_frames = false; }},
+      {"QSR (similar patches' prior)", [](psr::Qsr_options& o) { o.similar_prior = true; }},
+      {"QSR (merged similar samples)", [](psr::Qsr_options& o) { o.merge_similar_samples = true; }}};
+  return variants;
+}
+
+/// the classical methods of the tables
+const std::vector<std::string> classical_methods{"APSS", "RIMLS", "EAR", "local fit"};
+
 Row run_method(const std::string& method, const Case& c, std::size_t output_size, const Config& cfg,
                psr::Report* report = nullptr)
 {
@@ -161,26 +183,11 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
     psr::Qsr_options o = cfg.qsr;
     o.threads = cfg.threads;
     o.output_size = output_size;
-    if(method == "QSR (patch alone)")
-      o.max_similar = 0;
-    else if(method == "QSR (local linear merge)")
-      o.kernel_heights = false;
-    else if(method == "QSR (no registration)")
-      o.registration = false;
-    else if(method == "QSR (least squares)")
-      o.robust = false;
-    else if(method == "QSR (isotropic kernel)")
-      o.anisotropic_kernel = false;
-    else if(method == "QSR (no waves)")
-      o.wave_kernel = false;
-    else if(method == "QSR (paper's frames)")
-      o.base_frames = false;
-    else if(method == "QSR (similar patches' prior)")
-      o.similar_prior = true;
-    else if(method == "QSR (merged similar samples)")
-      o.merge_similar_samples = true;
-    else if(method != "QSR")
+    const auto v = std::find_if(qsr_variants().begin(), qsr_variants().end(),
+                                [&](const Qsr_variant& x) { return x.first == method; });
+    if(v == qsr_variants().end())
       throw std::invalid_argument("unknown method '" + method + "'");
+    v->second(o);
     out = psr::super_resolve(c.input, o, report);
     r.estimate_mb = report->estimated_memory_bytes / 1e6;
   }
@@ -336,17 +343,10 @@ void ablation(const Config& cfg)
   std::printf("\n## Ablation: %s, %zu input points, period %.1f spacings, noise %g%%, output 4x\n\n", cfg.shape.c_str(),
               cfg.points, cfg.period_in_spacings, 100 * cfg.noise);
   Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
-  std::vector<std::string> methods{"QSR",
-                                   "QSR (patch alone)",
-                                   "QSR (local linear merge)",
-                                   "QSR (no registration)",
-                                   "QSR (least squares)",
-                                   "QSR (isotropic kernel)",
-                                   "QSR (no waves)",
-                                   "QSR (paper's frames)",
-                                   "QSR (similar patches' prior)",
-                                   "QSR (merged similar samples)",
-                                   "local fit"};
+  std::vector<std::string> methods;
+  for(const Qsr_variant& v : qsr_variants())
+    methods.push_back(v.first);
+  methods.push_back("local fit");
   if(!cfg.methods.empty())
     methods = cfg.methods;
   print_rows(compare(c, methods, cfg, 4 * c.input.size()), c.diagonal);
@@ -651,20 +651,9 @@ int main(int argc, char** argv)
       return 2;
     }
   }
-  const std::vector<std::string> known{"QSR",
-                                       "QSR (patch alone)",
-                                       "QSR (local linear merge)",
-                                       "QSR (no registration)",
-                                       "QSR (least squares)",
-                                       "QSR (isotropic kernel)",
-                                       "QSR (no waves)",
-                                       "QSR (paper's frames)",
-                                       "QSR (similar patches' prior)",
-                                       "QSR (merged similar samples)",
-                                       "APSS",
-                                       "RIMLS",
-                                       "EAR",
-                                       "local fit"};
+  std::vector<std::string> known = classical_methods;
+  for(const Qsr_variant& v : qsr_variants())
+    known.push_back(v.first);
   for(const std::string& m : cfg.methods)
     if(std::find(known.begin(), known.end(), m) == known.end())
     {
