@@ -1392,6 +1392,73 @@ TEST(PatchSynthesis, WavesOfATwoDirectionalDetailAreFoundAndFillTheHoles)
   EXPECT_EQ(n_plain.height, n_waves.height);
 }
 
+// The waves' noise floor (wave_noise_floor()) is what noise alone gives the periodogram's peak, not a
+// multiple of the noise: the waves of an egg-crate with 2.5 times the noise's variance each (a knurled
+// torus's at 0.1% noise and 4,000 points) are found in the samples of one patch and make its field more
+// accurate, on ten samplings; noise of the same variance over a plane gives no wave on twenty.
+TEST(PatchSynthesis, WavesAFewTimesTheNoiseAreFoundAndNoiseAloneGivesNone)
+{
+  Grid_geometry g;
+  g.side = 40;
+  g.bin_width = 0.075; // radius 1.5
+  const double k = 2 * pi / 1.2, c = std::cos(0.4), s = std::sin(0.4);
+  auto crate = [&](double u, double v) { return 0.1 * std::sin(k * (c * u + s * v)) * std::sin(k * (-s * u + c * v)); };
+  const double power = 0.5 * 0.05 * 0.05, sigma = std::sqrt(power / 2.5);
+  auto samples = [&](unsigned seed, bool texture) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> U(-1.7f, 1.7f);
+    std::normal_distribution<double> noise(0., sigma);
+    std::vector<Weighted_sample> out;
+    for(int i = 0; i < 110; ++i) // a spacing of about 0.32: 3.7 samples per period
+    {
+      const float u = U(rng), v = U(rng);
+      out.push_back(Weighted_sample{u, v, static_cast<float>((texture ? crate(u, v) : 0.) + noise(rng)), 1.f});
+    }
+    return out;
+  };
+  // the nugget choose_kernel() would choose without waves: the noise over the heights' variance
+  Kernel_parameters plain;
+  plain.length = 0.3;
+  plain.spacing = 0.32;
+  plain.waves = false;
+  auto waves_found = [&](const std::vector<Weighted_sample>& e, double nugget) {
+    Kernel_heights kh;
+    kh.length = plain.length;
+    kh.nugget = nugget;
+    kh.gather(e, e.size(), 1.5 + 2. * plain.length, [](double, double) { return 0.; });
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    EXPECT_TRUE(kh.factorise(llt) && kh.solve(llt, false));
+    return choose_waves(kh, llt, 1.5, 1.5 + 2. * plain.length, plain.spacing);
+  };
+  Height_field_workspace ws;
+  int found = 0;
+  double e_plain = 0, e_waves = 0;
+  for(unsigned seed = 1; seed <= 10; ++seed)
+  {
+    const std::vector<Weighted_sample> e = samples(seed, true);
+    plain.nugget = sigma * sigma / (2 * power); // the egg-crate's variance is 2 power
+    Kernel_parameters waves = plain;
+    waves.waves = true;
+    Height_field f_plain, f_waves;
+    kernel_field(e, e.size(), g, plain, false, f_plain, ws);
+    kernel_field(e, e.size(), g, waves, false, f_waves, ws);
+    e_plain += std::pow(field_rms(f_plain, crate, 3), 2);
+    e_waves += std::pow(field_rms(f_waves, crate, 3), 2);
+    found += waves_found(e, plain.nugget) >= 2;
+  }
+  std::printf("egg-crate, waves of 2.5 times the noise's variance: two waves found on %d of 10 samplings, "
+              "field error %.5f without them, %.5f with (noise %.4f)\n",
+              found, std::sqrt(e_plain / 10), std::sqrt(e_waves / 10), sigma);
+  EXPECT_GE(found, 8);
+  EXPECT_LT(e_waves, 0.6 * 0.6 * e_plain);
+
+  int spurious = 0;
+  for(unsigned seed = 101; seed <= 120; ++seed)
+    spurious += waves_found(samples(seed, false), 100.) > 0;
+  std::printf("noise alone: a wave found on %d of 20 samplings\n", spurious);
+  EXPECT_EQ(spurious, 0);
+}
+
 TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)
 {
   // registered onto the true residue, the samples of similar patches land where the query's surface is

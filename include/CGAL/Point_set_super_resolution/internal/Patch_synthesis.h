@@ -210,14 +210,31 @@ struct Plane_wave
   double power = 0;              ///< the wave's variance (its squared amplitude over 2)
 };
 
+/// The variance a wave of the detail must exceed to be taken for one: 10 times the largest that pure
+/// noise of variance `noise` gives the peak of a periodogram over `wave_vectors` wave vectors from
+/// `effective_samples` samples (each wave's two amplitudes have the variance `2 noise / n` there, and
+/// the largest of `M` such powers is about `2 ln M` of its mean). It was 4 times the noise, whatever
+/// the number of samples: a knurled torus at 0.1% noise (4,000 points, 4 spacings per period) has waves
+/// of 3.4 times the noise's variance, whose detection that floor forbade though its samples hold them
+/// (accuracy 0.127% of the diagonal with it, 0.084% with this one; 10,000 points 0.097% -> 0.084%;
+/// doc/results.md, session 18). Between 5 and 20 times the peak of noise, the bumpy sphere lost up to 6%
+/// at 5 and the knurled torus its gain at 20.
+inline double wave_noise_floor(double noise, double effective_samples, std::size_t wave_vectors)
+{
+  if(!(effective_samples > 1))
+    return std::numeric_limits<double>::infinity();
+  return 10. * 2. * noise * std::log(double(std::max<std::size_t>(wave_vectors, 2))) / effective_samples;
+}
+
 /// The waves of a periodic detail in the samples of `kh`, found greedily (a matching pursuit): each is
 /// the peak of the tapered periodogram of what a quadratic polynomial and the waves found so far leave,
 /// between 1.8 and 8 `spacing`s of period, then all of them (amplitudes, wave vectors and chirps) and the
 /// polynomial are refined together by Levenberg-Marquardt on the samples' heights. A wave is kept when
-/// it leaves under 0.7 of the residual before it and its variance exceeds `noise_floor`; at most
-/// `max_waves`. `extent` bounds the samples (the taper is a Gaussian of 0.6 of it). `steps[q]` is the
-/// set after the `q+1`-th wave and the residual variance it leaves (the sets are nested, each refined).
-inline void find_plane_waves(const Kernel_heights& kh, double extent, double spacing, int max_waves, double noise_floor,
+/// it leaves under 0.7 of the residual before it and its variance exceeds wave_noise_floor() of the
+/// samples' `noise` variance; at most `max_waves`. `extent` bounds the samples (the taper is a Gaussian
+/// of 0.6 of it). `steps[q]` is the set after the `q+1`-th wave and the residual variance it leaves (the
+/// sets are nested, each refined).
+inline void find_plane_waves(const Kernel_heights& kh, double extent, double spacing, int max_waves, double noise,
                              std::vector<std::pair<std::vector<Plane_wave>, double>>& steps)
 {
   steps.clear();
@@ -311,6 +328,18 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
   const double dk = pi / (2. * extent);
   const int nk = static_cast<int>(std::ceil(kmax / dk)), nx = 2 * nk + 1;
   std::vector<std::complex<double>> F(nx * (nk + 1)), px(nx), py(nk + 1);
+  std::size_t wave_vectors = 0;
+  for(int b = 0; b <= nk; ++b)
+    for(int a = 0; a < nx; ++a)
+    {
+      const double ka = (a - nk) * dk, kb = b * dk, k = std::sqrt(ka * ka + kb * kb);
+      if(!(k < kmin || k > kmax || (b == 0 && a < nk)))
+        ++wave_vectors;
+    }
+  double sum_t2 = 0;
+  for(std::size_t j = 0; j < n; ++j)
+    sum_t2 += t[j] * t[j];
+  const double noise_floor = wave_noise_floor(noise, sw * sw / sum_t2, wave_vectors);
   for(int q = 0; q < max_waves; ++q)
   {
     std::fill(F.begin(), F.end(), std::complex<double>(0, 0));
@@ -409,8 +438,8 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
 /// Where the detail of the patch is periodic, the kernel of `kh` gets the covariance of its waves
 /// (find_plane_waves(), each with its variance over the variance the waves leave, in [0.1, 1000]): of the
 /// nested sets found (none included), the one whose leave-one-out error over the samples within
-/// `radius` is the smallest. A wave's variance must exceed 4 times the noise the kernel's nugget stands
-/// for, so that noise on a smooth surface is not taken for a texture. With waves, the nugget is that
+/// `radius` is the smallest. A wave's variance must exceed wave_noise_floor() of the noise the kernel's
+/// nugget stands for, so that noise on a smooth surface is not taken for a texture. With waves, the nugget is that
 /// noise over what the waves leave. Leaves `kh` solved, without its prior, with its factorisation in
 /// `llt` and the nugget of the chosen set. Returns the number of waves kept.
 inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius, double extent,
@@ -427,7 +456,7 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
     variance += kh.w[j] * (kh.h[j] - mean) * (kh.h[j] - mean);
   variance /= sw;
   std::vector<std::pair<std::vector<Plane_wave>, double>> steps;
-  find_plane_waves(kh, extent, spacing, 4, 4. * kh.nugget / (1. + kh.nugget) * variance, steps);
+  find_plane_waves(kh, extent, spacing, 4, kh.nugget / (1. + kh.nugget) * variance, steps);
   if(steps.empty())
     return 0;
   // The nugget is the noise over the kernel's unit variance. Without waves that unit is the heights'
