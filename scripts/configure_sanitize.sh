@@ -6,10 +6,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # after scripts/setup.sh, which installs the rest
 bash scripts/install_missing.sh clang libclang-rt-14-dev libomp-dev
-# line tables only (-gline-tables-only instead of -g): the sanitizers' reports keep their files and lines,
-# and the build, two thirds of the sanitizer step's time in CI, does not write the full debug information
-# of CGAL's templates
-cmake -S . -B build-sanitize -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG" -DPSR_SANITIZE=ON \
+cmake -S . -B build-sanitize -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPSR_SANITIZE=ON \
   -DPSR_BUILD_FUZZERS=ON -DPSR_BUILD_BENCHMARK=OFF -DPSR_END_TO_END_TIMEOUT=900 \
   > build-sanitize.log 2>&1 || { cat build-sanitize.log; exit 1; }
