@@ -1421,6 +1421,9 @@ TEST(PatchSynthesis, WavesAFewTimesTheNoiseAreFoundAndNoiseAloneGivesNone)
   plain.length = 0.3;
   plain.spacing = 0.32;
   plain.waves = false;
+  plain.nugget = sigma * sigma / (2 * power); // the egg-crate's variance is 2 power
+  Kernel_parameters waves = plain;
+  waves.waves = true;
   auto waves_found = [&](const std::vector<Weighted_sample>& e, double nugget) {
     Kernel_heights kh;
     kh.length = plain.length;
@@ -1436,9 +1439,6 @@ TEST(PatchSynthesis, WavesAFewTimesTheNoiseAreFoundAndNoiseAloneGivesNone)
   for(unsigned seed = 1; seed <= 10; ++seed)
   {
     const std::vector<Weighted_sample> e = samples(seed, true);
-    plain.nugget = sigma * sigma / (2 * power); // the egg-crate's variance is 2 power
-    Kernel_parameters waves = plain;
-    waves.waves = true;
     Height_field f_plain, f_waves;
     kernel_field(e, e.size(), g, plain, false, f_plain, ws);
     kernel_field(e, e.size(), g, waves, false, f_waves, ws);

@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <complex>
 #include <limits>
 #include <utility>
@@ -328,13 +329,15 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
   const double dk = pi / (2. * extent);
   const int nk = static_cast<int>(std::ceil(kmax / dk)), nx = 2 * nk + 1;
   std::vector<std::complex<double>> F(nx * (nk + 1)), px(nx), py(nk + 1);
+  // the wave vectors of the band (once for all the waves), and their count for the noise floor
+  std::vector<std::uint8_t> in_band(nx * (nk + 1), 0);
   std::size_t wave_vectors = 0;
   for(int b = 0; b <= nk; ++b)
     for(int a = 0; a < nx; ++a)
     {
       const double ka = (a - nk) * dk, kb = b * dk, k = std::sqrt(ka * ka + kb * kb);
-      if(!(k < kmin || k > kmax || (b == 0 && a < nk)))
-        ++wave_vectors;
+      in_band[b * nx + a] = !(k < kmin || k > kmax || (b == 0 && a < nk));
+      wave_vectors += in_band[b * nx + a];
     }
   double sum_t2 = 0;
   for(std::size_t j = 0; j < n; ++j)
@@ -363,17 +366,12 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
     double best = -1, ba = 0, bb = 0;
     for(int b = 0; b <= nk; ++b)
       for(int a = 0; a < nx; ++a)
-      {
-        const double ka = (a - nk) * dk, kb = b * dk, k = std::sqrt(ka * ka + kb * kb);
-        if(k < kmin || k > kmax || (b == 0 && a < nk))
-          continue;
-        if(std::norm(F[b * nx + a]) > best)
+        if(in_band[b * nx + a] && std::norm(F[b * nx + a]) > best)
         {
           best = std::norm(F[b * nx + a]);
-          ba = ka;
-          bb = kb;
+          ba = (a - nk) * dk;
+          bb = b * dk;
         }
-      }
     if(!(best > 0))
       break;
     Eigen::VectorXd next(np0 + 7 * (waves.size() + 1));
@@ -439,9 +437,9 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
 /// (find_plane_waves(), each with its variance over the variance the waves leave, in [0.1, 1000]): of the
 /// nested sets found (none included), the one whose leave-one-out error over the samples within
 /// `radius` is the smallest. A wave's variance must exceed wave_noise_floor() of the noise the kernel's
-/// nugget stands for, so that noise on a smooth surface is not taken for a texture. With waves, the nugget is that
-/// noise over what the waves leave. Leaves `kh` solved, without its prior, with its factorisation in
-/// `llt` and the nugget of the chosen set. Returns the number of waves kept.
+/// nugget stands for, so that noise on a smooth surface is not taken for a texture. With waves, the
+/// nugget is that noise over what the waves leave. Leaves `kh` solved, without its prior, with its
+/// factorisation in `llt` and the nugget of the chosen set. Returns the number of waves kept.
 inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt, double radius, double extent,
                                 double spacing)
 {
