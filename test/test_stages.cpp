@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -1457,6 +1458,63 @@ TEST(PatchSynthesis, WavesAFewTimesTheNoiseAreFoundAndNoiseAloneGivesNone)
     spurious += waves_found(samples(seed, false), 100.) > 0;
   std::printf("noise alone: a wave found on %d of 20 samplings\n", spurious);
   EXPECT_EQ(spurious, 0);
+}
+
+// The own samples that enter kernel_field(): those within 3 kernel lengths of the grid's edge rather than
+// 2. With the short kernel that choose_kernel() takes at 0.1% noise (half a spacing), the samples between
+// 2 and 3 lengths beyond the edge are in the patch (its samples reach 3 descriptor sigmas, 1.8 spacings
+// past the edge at the default radius and 5 bins) and pin the field where its bins have samples on one
+// side only.
+TEST(PatchSynthesis, SamplesThreeKernelLengthsPastTheGridEdgeMakeTheFieldMoreAccurate)
+{
+  const double spacing = 1., radius = 3. * spacing; // the default patch radius
+  const Grid_geometry g = sr_grid(radius, 13);
+  const double k = 2 * pi / (4. * spacing), c = std::cos(0.3), s = std::sin(0.3);
+  auto f = [&](double u, double v) { return 0.3 * std::sin(k * (c * u + s * v)) * std::sin(k * (-s * u + c * v)); };
+  const float extent = static_cast<float>(radius + 1.8 * spacing);
+  Kernel_parameters kp3;
+  kp3.length = 0.5 * spacing;
+  kp3.spacing = spacing;
+  kp3.nugget = 0.1;
+  Kernel_parameters kp2 = kp3;
+  kp2.reach = 2.;
+  EXPECT_EQ(kp3.reach, 3.); // the default
+  Height_field_workspace ws;
+  // squared errors over the field and over its edge bins, and the counts of the latter
+  std::array<double, 2> e2{}, e3{}, edge2{}, edge3{};
+  auto add = [&](const Height_field& h, std::array<double, 2>& all, std::array<double, 2>& edge) {
+    all[0] += std::pow(field_rms(h, f, 2), 2);
+    all[1] += 1;
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+        if(h.valid[a * g.side + b] && (a == 0 || b == 0 || a == g.side - 1 || b == g.side - 1))
+        {
+          edge[0] += std::pow(h.height[a * g.side + b] - f(g.centre(a), g.centre(b)), 2);
+          edge[1] += 1;
+        }
+  };
+  for(unsigned seed = 1; seed <= 20; ++seed)
+  {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> U(-extent, extent);
+    std::normal_distribution<double> noise(0., 0.03);
+    std::vector<Weighted_sample> own;
+    for(int i = 0; i < 92; ++i) // one sample per squared spacing
+    {
+      const float u = U(rng), v = U(rng);
+      own.push_back(Weighted_sample{u, v, static_cast<float>(f(u, v) + noise(rng)), 1.f});
+    }
+    Height_field h2, h3;
+    kernel_field(own, own.size(), g, kp2, false, h2, ws);
+    kernel_field(own, own.size(), g, kp3, false, h3, ws);
+    add(h2, e2, edge2);
+    add(h3, e3, edge3);
+  }
+  auto rms = [](const std::array<double, 2>& e) { return std::sqrt(e[0] / e[1]); };
+  std::printf("field error over 20 samplings, reach 2: %.5f, reach 3: %.5f; on the edge bins %.5f, %.5f\n", rms(e2),
+              rms(e3), rms(edge2), rms(edge3));
+  EXPECT_LT(rms(e3), 0.9 * rms(e2));        // measured 0.79
+  EXPECT_LT(rms(edge3), 0.85 * rms(edge2)); // 0.73
 }
 
 TEST(PatchSynthesis, RegistrationOntoAnAccurateReferenceAlignsLiftedSamples)

@@ -154,6 +154,11 @@ struct Kernel_parameters
   bool anisotropic = true; ///< per patch, a kernel longer along the detail's ridges (choose_anisotropy())
   bool waves = true;       ///< per patch, the plane waves of a periodic detail in the kernel (choose_waves())
   double spacing = 0;      ///< the input's average spacing (the band of the waves)
+  /// the own samples within `radius + reach * length` of the centre (in both coordinates) enter the
+  /// field: 3 rather than 2 lengths gives the polynomial and the waves more samples beyond the grid's
+  /// edge, where the field has the fewest (4,000 points at 0.1% noise: every shape 1 to 6% more accurate,
+  /// the knurled torus at 10,000 points 8%; doc/results.md, session 19)
+  double reach = 3.;
 };
 
 /// Factorises and solves `kh` as it is set, into `trial`; if its leave-one-out error over the samples
@@ -520,7 +525,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   kh.nugget = kp.nugget;
   // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
   const double edge = radius - 0.5 * grid.bin_width;
-  kh.gather(samples, n_own, radius + 2. * kp.length, [&](double u, double v) {
+  kh.gather(samples, n_own, radius + kp.reach * kp.length, [&](double u, double v) {
     double H = 0;
     if(has_prior && !prior.interpolate(std::max(-edge, std::min(edge, u)), std::max(-edge, std::min(edge, v)), H) &&
        u * u + v * v <= 0.25 * radius * radius)
@@ -534,7 +539,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   // ridges (one direction) take the anisotropic kernel, other details their waves
   const double ratio = kp.anisotropic ? choose_anisotropy(kh, llt, radius) : 1.;
   if(kp.waves && kp.spacing > 0 && ratio > 0.15)
-    choose_waves(kh, llt, radius, radius + 2. * kp.length, kp.spacing);
+    choose_waves(kh, llt, radius, radius + kp.reach * kp.length, kp.spacing);
   if(robust)
   {
     // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
