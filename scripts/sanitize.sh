@@ -5,7 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/configure_sanitize.sh
 echo "building the sanitizer build with clang (log in build-sanitize.log)"
-cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end test_evaluation \
+# test_evaluation is the evaluation harness's (shapes, metrics, baselines), not the library's: the normal
+# build runs it, and leaving it out here saves its compilation under the sanitizers
+cmake --build build-sanitize -j "$(nproc)" --target test_stages test_end_to_end \
   >> build-sanitize.log 2>&1 || { tail -n 50 build-sanitize.log; exit 1; }
 cd build-sanitize
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
@@ -18,6 +20,6 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here); and the two
 # longest stage comparisons (42 and 18 s in the normal build: the search and the fine fields on
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
-# PatchSynthesis.KernelHeights* run here on smaller inputs
+# PatchSynthesis.KernelHeights* run here on smaller inputs; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"

@@ -114,16 +114,16 @@ TEST(Interface, InputsWithoutASurfaceAreRefused)
 
 TEST(Interface, ReportAndOrientedOutput)
 {
-  const auto in = bumpy_sphere(3000, 5);
+  const auto in = bumpy_sphere(1500, 5);
   PSR::Super_resolution_report report;
   std::vector<PN> bad = in;
   bad[7].first = K::Point_3(std::numeric_limits<double>::quiet_NaN(), 0, 0);
   bad[9].second = K::Vector_3(0, 0, 0);
   const auto out =
-      run(bad, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(9000));
-  EXPECT_EQ(out.size(), 9000u);
+      run(bad, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(4500));
+  EXPECT_EQ(out.size(), 4500u);
   EXPECT_EQ(report.number_of_dropped_points, 2u);
-  EXPECT_EQ(report.number_of_output_points, 9000u);
+  EXPECT_EQ(report.number_of_output_points, 4500u);
   EXPECT_GT(report.patch_radius, 0);
   EXPECT_GE(report.number_of_super_resolution_bins, report.number_of_low_resolution_bins);
   EXPECT_FALSE(report.cancelled);
@@ -161,7 +161,7 @@ TEST(Interface, FramesAreL1UnderHeavyNoiseOnly)
 
 TEST(Interface, CancellationWritesNothing)
 {
-  const auto in = bumpy_sphere(3000, 6);
+  const auto in = bumpy_sphere(1500, 6);
   PSR::Super_resolution_report report;
   int calls = 0;
   const auto out = run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(
@@ -176,7 +176,7 @@ TEST(Interface, CancellationWritesNothing)
 
 TEST(Interface, CancellationDuringResamplingStopsAtOnce)
 {
-  const auto in = bumpy_sphere(3000, 6);
+  const auto in = bumpy_sphere(1500, 6);
   PSR::Super_resolution_report report;
   int calls_after_cancel = 0;
   bool cancelled = false;
@@ -195,16 +195,16 @@ TEST(Interface, CancellationDuringResamplingStopsAtOnce)
 
 TEST(Interface, UnorientedNormalsAreRefused)
 {
-  std::vector<PN> in = bumpy_sphere(3000, 11);
+  std::vector<PN> in = bumpy_sphere(1500, 11);
   PSR::Super_resolution_report report;
-  run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(3000));
+  run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(1500));
   EXPECT_LT(report.orientation_conflict_fraction, 0.001);
   // a few flipped normals are tolerated
   std::mt19937 rng(12);
   std::vector<PN> few = in;
   for(std::size_t i = 0; i < few.size(); i += 50)
     few[i].second = -few[i].second;
-  run(few, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(3000));
+  run(few, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(1500));
   EXPECT_GT(report.orientation_conflict_fraction, 0.01);
   EXPECT_LT(report.orientation_conflict_fraction, PSR::maximum_orientation_conflict_fraction);
   // random signs are not
@@ -224,7 +224,7 @@ TEST(Interface, UnorientedNormalsAreRefused)
 
 TEST(Interface, ProgressIsMonotoneAndReachesOne)
 {
-  const auto in = bumpy_sphere(2000, 7);
+  const auto in = bumpy_sphere(1000, 7);
   std::vector<double> seen;
   run(in, PSR::parameters::default_values().point_map(pm).normal_map(nm).callback(
               std::function<bool(double)>([&](double f) {
@@ -291,7 +291,7 @@ TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
 
 TEST(Interface, InputIsNotModified)
 {
-  const auto in = bumpy_sphere(2000, 9);
+  const auto in = bumpy_sphere(1000, 9);
   auto copy = in;
   run(copy, PSR::parameters::default_values().point_map(pm).normal_map(nm));
   ASSERT_EQ(copy.size(), in.size());
@@ -348,7 +348,7 @@ TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
   std::vector<PN> plane;
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(0, 1);
-  for(int i = 0; i < 3000; ++i)
+  for(int i = 0; i < 1500; ++i)
     plane.emplace_back(K::Point_3(U(rng), U(rng), 0), K::Vector_3(0, 0, 1));
   const auto out = run(plane, np);
   ASSERT_GT(out.size(), plane.size());
@@ -358,16 +358,16 @@ TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
     ASSERT_GT(p.second.z(), 0.999999);
   }
   // every point twice
-  auto twice = bumpy_sphere(2000, 12);
+  auto twice = bumpy_sphere(1000, 12);
   const auto copy = twice;
   twice.insert(twice.end(), copy.begin(), copy.end());
   const auto d = run(twice, np);
   ASSERT_FALSE(d.empty());
   EXPECT_LT(sphere_error(d, 1., 0.), 0.01);
   // 5% far outliers, no preprocessing: a valid output, mostly on the surface
-  auto noisy = bumpy_sphere(3000, 13);
+  auto noisy = bumpy_sphere(1500, 13);
   std::normal_distribution<double> G(0, 1);
-  for(int i = 0; i < 150; ++i)
+  for(int i = 0; i < 75; ++i)
   {
     K::Vector_3 v(G(rng), G(rng), G(rng));
     noisy.emplace_back(CGAL::ORIGIN + 3. * v, K::Vector_3(0, 0, 1));
