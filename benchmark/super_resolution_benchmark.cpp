@@ -385,8 +385,8 @@ public:
 
   Diagnosis(const psr::Shape& shape, std::size_t patches_to_probe) : m_shape(shape), m_probe(patches_to_probe) {}
 
-  /// (name, RMS distance to the surface, count) in the order measured
-  std::vector<std::tuple<std::string, double, std::size_t>> lines;
+  /// (name, RMS distance to the surface, count, median, 90th percentile) in the order measured
+  std::vector<std::tuple<std::string, double, std::size_t, double, double>> lines;
 
   void similar_patches(const Settings& s, const Patch_set& patches, const Point_index&,
                        const std::vector<std::vector<Match>>& matches) override
@@ -490,7 +490,21 @@ public:
     add("candidates, projected", e);
   }
 
-  void add(const std::string& name, const std::vector<double>& e) { lines.emplace_back(name, psr::rms(e), e.size()); }
+  /// the RMS of distances says how large the errors are, the median and the 90th percentile whether a
+  /// few large ones make it (the projection's robust mean of 8 patches rejects those)
+  void add(const std::string& name, std::vector<double> e)
+  {
+    const double r = psr::rms(e);
+    auto quantile = [&](double q) {
+      if(e.empty())
+        return 0.;
+      auto k = e.begin() + static_cast<std::ptrdiff_t>(q * double(e.size() - 1));
+      std::nth_element(e.begin(), k, e.end());
+      return *k;
+    };
+    const double median = quantile(0.5), p90 = quantile(0.9);
+    lines.emplace_back(name, r, e.size(), median, p90);
+  }
 
 private:
   /// distances to the surface of the valid bins within half the patch radius of the centre
@@ -551,7 +565,7 @@ void diagnose(const Config& cfg)
     Case c = make_case(cfg.shape, cfg.points, cfg.period_in_spacings, noise, cfg.seed);
     std::printf("\n## Error budget: %s, %zu input points, period %.1f spacings, noise %.2f%%, output 4x\n\n"
                 "RMS distance to the true surface of what each stage produces (input spacing %.3g)\n\n"
-                "| stage | RMS | / spacing | samples |\n|---|---|---|---|\n",
+                "| stage | RMS | / spacing | median | 90%% | samples |\n|---|---|---|---|---|---|\n",
                 cfg.shape.c_str(), cfg.points, cfg.period_in_spacings, 100 * noise, c.spacing);
     Diagnosis d(*c.shape, 1500);
     psr::Qsr_options o = cfg.qsr;
@@ -569,8 +583,8 @@ void diagnose(const Config& cfg)
       e.push_back(c.shape->distance(p.p));
     d.add("output", e);
     for(const auto& l : d.lines)
-      std::printf("| %s | %.3g | %.3f | %zu |\n", std::get<0>(l).c_str(), std::get<1>(l), std::get<1>(l) / c.spacing,
-                  std::get<2>(l));
+      std::printf("| %s | %.3g | %.3f | %.3g | %.3g | %zu |\n", std::get<0>(l).c_str(), std::get<1>(l),
+                  std::get<1>(l) / c.spacing, std::get<3>(l), std::get<4>(l), std::get<2>(l));
     std::printf("\nm_lr %d, m_sr %d, r %.3g, r_sim %.3g, mean similar patches %.1f, patches using them %zu of %zu\n",
                 report.number_of_low_resolution_bins, report.number_of_super_resolution_bins, report.patch_radius,
                 report.similarity_radius, report.mean_number_of_similar_patches,
