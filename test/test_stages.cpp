@@ -1592,7 +1592,7 @@ TEST(Projection, CellCandidatesAreEvenOverAnIrregularScanAndStopAtItsBorder)
   std::vector<std::pair<std::uint32_t, double>> nn;
   for(std::size_t i = 0; i < sites.size(); ++i)
   {
-    index.knn_query(sites[i], 13, nn);
+    index.knn_query(sites[i], 1 + hull_neighbours, nn); // as the pipeline asks
     Local_frame f;
     f.origin = sites[i];
     cell_candidates(surface, i, f, sites, nn, spacing, std::sqrt(nn[8].second), c);
@@ -1604,27 +1604,21 @@ TEST(Projection, CellCandidatesAreEvenOverAnIrregularScanAndStopAtItsBorder)
   const double expected = 0.9 * 1.8 / (spacing * spacing);
   EXPECT_NEAR(dense, expected, 0.05 * expected);
   EXPECT_NEAR(sparse, expected, 0.05 * expected);
-  // past the border, at most a quarter of the distance from the cell's point to its 8th neighbour
-  int outside = 0;
-  double worst = 0;
-  for(std::size_t i = 0; i < sites.size(); ++i)
+  // nothing past the border (every candidate is inside its neighbours' hull, so inside the sites'
+  // hull); the sites' hull is under a spacing from the border, and the candidates fill it
+  int outside = 0, strip = 0;
+  for(const Vec3& p : c)
   {
-    index.knn_query(sites[i], 13, nn);
-    Local_frame f;
-    f.origin = sites[i];
-    c.clear();
-    cell_candidates(surface, i, f, sites, nn, spacing, std::sqrt(nn[8].second), c);
-    for(const Vec3& p : c)
-    {
-      const double over = std::max(std::abs(p.x()), std::abs(p.y())) - 1.;
-      worst = std::max(worst, over / std::sqrt(nn[8].second));
-      if(over > 0.25 * std::sqrt(nn[8].second))
-        ++outside;
-    }
+    const double over = std::max(std::abs(p.x()), std::abs(p.y())) - 1.;
+    outside += over > 0;
+    strip += over > -0.1 && over <= 0 && p.x() > 0; // along the sparse half's border, 2 of its spacings wide
   }
-  std::printf("%zu candidates, the farthest past the border by %.2f times its point's distance to its 8th neighbour\n",
-              c.size(), worst);
+  const double strip_expected = (0.1 * 4 - 2 * 0.1 * 0.1) / (spacing * spacing);
+  std::printf("%zu candidates, %d past the border, %d in the sparse side's border strip (%.0f if it were "
+              "filled)\n",
+              c.size(), outside, strip, strip_expected);
   EXPECT_EQ(outside, 0);
+  EXPECT_GT(strip, 0.7 * strip_expected); // measured 0.79: the sites' hull leaves the rest
 }
 
 TEST(Projection, ProjectsOntoASphere)

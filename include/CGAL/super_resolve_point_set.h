@@ -498,7 +498,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     const double max_move = patches.lr_grid.bin_width;
     parallel_for(n, threads, progress, [&](std::size_t i, int t) {
       ws[t].c.clear();
-      index.knn_query(points[i], 13, ws[t].nn); // the point itself and 12 neighbours
+      index.knn_query(points[i], 1 + hull_neighbours, ws[t].nn); // the point itself first
       Local_frame f = patches.frames[i];
       if(!surface.patch_valid[i])
       {
@@ -523,9 +523,9 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
         cand_p[i].push_back(p);
         cand_n[i].push_back(nn);
       }
-      std::size_t close = 0; // neighbours within the patch radius: an isolated point is an outlier
-      for(const auto& nb : ws[t].nn)
-        close += nb.first != i && nb.second <= s.patch_radius * s.patch_radius;
+      std::size_t close = 0; // of its 12 nearest, within the patch radius: an isolated point is an outlier
+      for(std::size_t q = 0; q < std::min(1 + cell_neighbours, ws[t].nn.size()); ++q)
+        close += ws[t].nn[q].first != i && ws[t].nn[q].second <= s.patch_radius * s.patch_radius;
       if(cand_p[i].empty() && close >= 6)
       {
         // no patch serves this cell of a surface: the input point itself covers it

@@ -164,12 +164,41 @@ inline double hash_unit(std::uint64_t a, std::uint64_t b, std::uint64_t c)
   return double(z >> 11) * (1. / 9007199254740992.);
 }
 
+/// The neighbours of a cell's point that cell_candidates() takes: the nearest `cell_neighbours` cut its
+/// cell and say where the sampling surrounds it, all `hull_neighbours` bound the data (the knn query
+/// asks for the point itself and `hull_neighbours` more).
+constexpr std::size_t cell_neighbours = 12;
+constexpr std::size_t hull_neighbours = 24;
+
+/// The largest angle, seen from `(cu, cv)` in the tangent plane of `f` (coordinates relative to
+/// `site`), between consecutive directions to the first `count` points of `neighbours` other than `i`,
+/// and to `site` itself: under half a turn when they surround it, over it when it is outside their hull.
+inline double largest_angular_gap(std::size_t i, const Vec3& site, const Local_frame& f, const std::vector<Vec3>& sites,
+                                  const std::vector<std::pair<std::uint32_t, double>>& neighbours, std::size_t count,
+                                  double cu, double cv, std::vector<double>& angles)
+{
+  angles.clear();
+  for(std::size_t q = 0; q < std::min(count, neighbours.size()); ++q)
+    if(neighbours[q].first != i)
+    {
+      const Vec3 e = sites[neighbours[q].first] - site;
+      angles.push_back(std::atan2(e.dot(f.t2) - cv, e.dot(f.t1) - cu));
+    }
+  angles.push_back(std::atan2(-cv, -cu)); // the site itself
+  std::sort(angles.begin(), angles.end());
+  double gap = angles.front() + 2 * CGAL_PI - angles.back();
+  for(std::size_t k = 1; k < angles.size(); ++k)
+    gap = std::max(gap, angles[k] - angles[k - 1]);
+  return gap;
+}
+
 /// The candidate points of the cell of input point `i`: the points of a jittered grid of spacing
 /// `spacing` over its frame `f`, lifted onto its super-resolved heights where they are valid (onto the
-/// frame's surface if it has none), that are closer to `sites[i]` than to any of its `neighbours` (pairs index, squared
-/// distance, from the nearest: its restricted Voronoi cell, or a superset of it when a natural neighbour
-/// is not among them), and within the farthest neighbour's distance and `max_radius`. Every part of the
-/// surface is in one cell, so the candidates are as dense everywhere, whatever the input's density.
+/// frame's surface if it has none), that are closer to `sites[i]` than to any of its `neighbours` (pairs
+/// index, squared distance, from the nearest, `i` among them: its restricted Voronoi cell, or a superset
+/// of it when a natural neighbour is not among them), within the farthest neighbour's distance and
+/// `max_radius`, and inside the data (below). Every part of the surface is in one cell, so the candidates
+/// are as dense everywhere, whatever the input's density.
 inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, const Local_frame& f,
                             const std::vector<Vec3>& sites,
                             const std::vector<std::pair<std::uint32_t, double>>& neighbours, double spacing,
@@ -209,30 +238,26 @@ inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, cons
           inside = false;
           break;
         }
-      // on the scan's border: beyond half the nearest neighbour's distance, only where the neighbours
-      // surround the candidate (in the tangent plane, no angular gap much over half a turn), so that the
-      // output does not spill past the data (at most about a quarter of the distance to the 8th neighbour)
-      if(inside && d2 > border2)
-      {
-        const Vec3 dc = c - site;
-        const double cu = dc.dot(f.t1), cv = dc.dot(f.t2);
-        angles.clear();
-        for(const auto& nb : neighbours)
-          if(nb.first != i)
-          {
-            const Vec3 e = sites[nb.first] - site;
-            angles.push_back(std::atan2(e.dot(f.t2) - cv, e.dot(f.t1) - cu));
-          }
-        angles.push_back(std::atan2(-cv, -cu)); // the site itself
-        std::sort(angles.begin(), angles.end());
-        double gap = angles.front() + 2 * CGAL_PI - angles.back();
-        for(std::size_t k = 1; k < angles.size(); ++k)
-          gap = std::max(gap, angles[k] - angles[k - 1]);
-        inside = gap < 1.15 * CGAL_PI; // a little more than half a turn: the cells of a sampling's
-                                       // obtuse triangles reach past their neighbours' hull
-      }
-      if(inside)
-        out.push_back(c);
+      if(!inside)
+        continue;
+      const Vec3 dc = c - site;
+      const double cu = dc.dot(f.t1), cv = dc.dot(f.t2);
+      // into a gap of the sampling: beyond half the nearest neighbour's distance, only where the
+      // nearest neighbours surround the candidate (no angular gap much over half a turn; a little more
+      // than half a turn because the cells of a sampling's obtuse triangles reach past their
+      // neighbours' hull)
+      if(d2 > border2 &&
+         largest_angular_gap(i, site, f, sites, neighbours, 1 + cell_neighbours, cu, cv, angles) >= 1.15 * CGAL_PI)
+        continue;
+      // at the scan's border: only inside the hull of all the neighbours, so that the output does not
+      // spill past the data. The rule above lets it reach half the nearest neighbour's distance past
+      // the border sites, and there the surface is not: on a sinusoid-plane of 4,000 points at 0.01%
+      // noise, the 1.4% of the output that lay past the border made 70% of its error (accuracy
+      // 0.000403 -> 0.000145; doc/results.md, session 19). With the 24 neighbours rather than the 12,
+      // a gap in the sampling is surrounded, and the cells cover it as before.
+      if(largest_angular_gap(i, site, f, sites, neighbours, neighbours.size(), cu, cv, angles) >= CGAL_PI)
+        continue;
+      out.push_back(c);
     }
 }
 
