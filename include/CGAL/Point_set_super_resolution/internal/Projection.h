@@ -170,26 +170,42 @@ inline double hash_unit(std::uint64_t a, std::uint64_t b, std::uint64_t c)
 constexpr std::size_t cell_neighbours = 12;
 constexpr std::size_t hull_neighbours = 24;
 
-/// The largest angle, seen from `(cu, cv)` in the tangent plane of `f` (coordinates relative to
-/// `site`), between consecutive directions to the first `count` points of `neighbours` other than `i`,
-/// and to `site` itself: under half a turn when they surround it, over it when it is outside their hull.
-inline double largest_angular_gap(std::size_t i, const Vec3& site, const Local_frame& f, const std::vector<Vec3>& sites,
-                                  const std::vector<std::pair<std::uint32_t, double>>& neighbours, std::size_t count,
-                                  double cu, double cv, std::vector<double>& angles)
+/// The largest angles, seen from `(cu, cv)` in the tangent plane of `f` (coordinates relative to
+/// `site`), between consecutive directions to the points of `neighbours` other than `i` and to `site`
+/// itself: `.first` over the first `near` entries of `neighbours` only, `.second` over all of them. Under
+/// half a turn when the points surround `(cu, cv)`, over it when it is outside their hull. The angles
+/// are computed and sorted once for both.
+inline std::pair<double, double> largest_angular_gaps(std::size_t i, const Vec3& site, const Local_frame& f,
+                                                      const std::vector<Vec3>& sites,
+                                                      const std::vector<std::pair<std::uint32_t, double>>& neighbours,
+                                                      std::size_t near, double cu, double cv,
+                                                      std::vector<std::pair<double, bool>>& angles)
 {
   angles.clear();
-  for(std::size_t q = 0; q < std::min(count, neighbours.size()); ++q)
+  for(std::size_t q = 0; q < neighbours.size(); ++q)
     if(neighbours[q].first != i)
     {
       const Vec3 e = sites[neighbours[q].first] - site;
-      angles.push_back(std::atan2(e.dot(f.t2) - cv, e.dot(f.t1) - cu));
+      angles.emplace_back(std::atan2(e.dot(f.t2) - cv, e.dot(f.t1) - cu), q < near);
     }
-  angles.push_back(std::atan2(-cv, -cu)); // the site itself
+  angles.emplace_back(std::atan2(-cv, -cu), true); // the site itself
   std::sort(angles.begin(), angles.end());
-  double gap = angles.front() + 2 * CGAL_PI - angles.back();
-  for(std::size_t k = 1; k < angles.size(); ++k)
-    gap = std::max(gap, angles[k] - angles[k - 1]);
-  return gap;
+  auto gap = [&](bool near_only) {
+    double first = 0, last = 0, largest = 0;
+    bool any = false;
+    for(const auto& [angle, is_near] : angles)
+      if(is_near || !near_only)
+      {
+        if(any)
+          largest = std::max(largest, angle - last);
+        else
+          first = angle;
+        last = angle;
+        any = true;
+      }
+    return std::max(largest, first + 2 * CGAL_PI - last);
+  };
+  return {gap(true), gap(false)};
 }
 
 /// The candidate points of the cell of input point `i`: the points of a jittered grid of spacing
@@ -216,7 +232,7 @@ inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, cons
     if(nb.first != i)
       nearest2 = std::min(nearest2, nb.second);
   const double border2 = 0.25 * nearest2;
-  std::vector<double> angles;
+  std::vector<std::pair<double, bool>> angles;
   for(int a = -reach; a <= reach; ++a)
     for(int b = -reach; b <= reach; ++b)
     {
@@ -242,12 +258,13 @@ inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, cons
         continue;
       const Vec3 dc = c - site;
       const double cu = dc.dot(f.t1), cv = dc.dot(f.t2);
+      const auto [near_gap, hull_gap] =
+          largest_angular_gaps(i, site, f, sites, neighbours, 1 + cell_neighbours, cu, cv, angles);
       // into a gap of the sampling: beyond half the nearest neighbour's distance, only where the
       // nearest neighbours surround the candidate (no angular gap much over half a turn; a little more
       // than half a turn because the cells of a sampling's obtuse triangles reach past their
       // neighbours' hull)
-      if(d2 > border2 &&
-         largest_angular_gap(i, site, f, sites, neighbours, 1 + cell_neighbours, cu, cv, angles) >= 1.15 * CGAL_PI)
+      if(d2 > border2 && near_gap >= 1.15 * CGAL_PI)
         continue;
       // at the scan's border: only inside the hull of all the neighbours, so that the output does not
       // spill past the data. The rule above lets it reach half the nearest neighbour's distance past
@@ -255,7 +272,7 @@ inline void cell_candidates(const Super_resolved_surface& s, std::size_t i, cons
       // noise, the 1.4% of the output that lay past the border made 70% of its error (accuracy
       // 0.000403 -> 0.000145; doc/results.md, session 19). With the 24 neighbours rather than the 12,
       // a gap in the sampling is surrounded, and the cells cover it as before.
-      if(largest_angular_gap(i, site, f, sites, neighbours, neighbours.size(), cu, cv, angles) >= CGAL_PI)
+      if(hull_gap >= CGAL_PI)
         continue;
       out.push_back(c);
     }
