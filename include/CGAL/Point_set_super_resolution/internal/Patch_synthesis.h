@@ -525,7 +525,8 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   kh.nugget = kp.nugget;
   // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
   const double edge = radius - 0.5 * grid.bin_width;
-  kh.gather(samples, n_own, radius + kp.reach * kp.length, [&](double u, double v) {
+  const double extent = radius + kp.reach * kp.length; // of the samples taken, and of the waves' search
+  kh.gather(samples, n_own, extent, [&](double u, double v) {
     double H = 0;
     if(has_prior && !prior.interpolate(std::max(-edge, std::min(edge, u)), std::max(-edge, std::min(edge, v)), H) &&
        u * u + v * v <= 0.25 * radius * radius)
@@ -539,7 +540,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   // ridges (one direction) take the anisotropic kernel, other details their waves
   const double ratio = kp.anisotropic ? choose_anisotropy(kh, llt, radius) : 1.;
   if(kp.waves && kp.spacing > 0 && ratio > 0.15)
-    choose_waves(kh, llt, radius, radius + kp.reach * kp.length, kp.spacing);
+    choose_waves(kh, llt, radius, extent, kp.spacing);
   if(robust)
   {
     // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
