@@ -49,7 +49,10 @@ cmake -S . -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DCGAL_DIR="$config" -DPSR
   { tail -n 50 "$log"; exit 1; }
 grep -q "$dir/cgal/usr/include" "$dir/build/CMakeFiles/psr_support.dir/flags.make" ||
   { echo "cgal6: the build does not use the downloaded CGAL headers"; exit 1; }
-cmake --build "$dir/build" -j "$(nproc)" >> "$log" 2>&1 || { grep -E "error" "$log" | head -n 30; exit 1; }
+# the library (psr_support), the public header through the stage tests and the example; not the tool, run
+# by the Debian 12 build only, nor the evaluation harness's tests (test_evaluation)
+cmake --build "$dir/build" -j "$(nproc)" --target test_stages test_end_to_end super_resolve_example generate_shape \
+  >> "$log" 2>&1 || { grep -E "error" "$log" | head -n 30; exit 1; }
 
 # With CGAL >= 6.1 the test of CGAL::poisson_eliminate must run, not be skipped
 if [ -f "$dir/cgal/usr/include/CGAL/poisson_eliminate.h" ]; then
@@ -61,5 +64,5 @@ fi
 cd "$dir/build"
 # the stage, interface, robustness, example and corpus tests; the long end-to-end comparisons, the memory
 # measurements and the tool's test run the same code as in the Debian 12 build (scripts/test.sh), and
-# leaving them out here keeps CI under the time it is given
-ctest --output-on-failure -j 2 --timeout 600 -E "EndToEnd|TexturedTorus|PeakMemory|^tool$"
+# leaving them out here keeps CI under the time it is given (test_evaluation is not built here)
+ctest --output-on-failure -j 2 --timeout 600 -E "EndToEnd|TexturedTorus|PeakMemory|^tool$|test_evaluation_NOT_BUILT"
