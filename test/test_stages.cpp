@@ -1022,7 +1022,7 @@ struct Merge_errors
   double alone = 0, merged = 0;
 };
 
-Merge_errors merge_errors(const Sinusoid_scan& s)
+Merge_errors merge_errors(const Sinusoid_scan& s, Similar_samples_parameters sp = Similar_samples_parameters())
 {
   auto o = own_fields(s, 13);
   Merge_errors e;
@@ -1036,7 +1036,6 @@ Merge_errors merge_errors(const Sinusoid_scan& s)
       refit[i] = 1;
       ++measured;
     }
-  Similar_samples_parameters sp;
   sp.refit = &refit;
   Progress progress(nullptr);
   const Similar_samples_summary summary = merge_similar_samples(s.patches, o->surface, o->kp, true, sp, 2, progress);
@@ -1058,6 +1057,57 @@ TEST(SimilarSamples, MergedSamplesBeatThePatchAloneOnSparseBumps)
   const auto s = bump_scan(2500, 0.25, 0.04, 5, 0., 11);
   const Merge_errors e = merge_errors(*s);
   EXPECT_LT(e.merged, 0.8 * e.alone);
+}
+
+// A similar patch is only as good as its samples and their registration: when the lenders carry noise of
+// their own (none to half the detail's amplitude, patch by patch), the merged fit that weighs each by its
+// fine field's difference from the query's is more accurate than the one that takes them all alike.
+TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
+{
+  auto s = bump_scan(2500, 0.25, 0.04, 5, 0., 11);
+  auto o = own_fields(*s, 13); // the kernel chosen on the clean scan
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> level(0., 0.5 * s->A);
+  std::normal_distribution<double> gauss(0., 1.);
+  Super_resolved_surface& surface = o->surface;
+  const int nsr = surface.grid.size();
+  std::vector<std::uint8_t> refit(s->patches.size(), 0);
+  std::vector<Weighted_sample> own;
+  Height_field f;
+  Height_field_workspace ws;
+  for(std::size_t i = 0; i < s->patches.size(); ++i)
+  {
+    if(is_measured(*s, surface, i))
+    {
+      refit[i] = 1; // the measured patches stay as they are, and are refitted
+      continue;
+    }
+    if(!surface.patch_valid[i])
+      continue;
+    const double sigma = level(rng);
+    own.clear();
+    for(std::size_t k = s->patches.sample_offset[i]; k < s->patches.sample_offset[i + 1]; ++k)
+    {
+      s->patches.samples[k].h += static_cast<float>(sigma * gauss(rng));
+      own.push_back(Weighted_sample{s->patches.samples[k].u, s->patches.samples[k].v, s->patches.samples[k].h, 1.f});
+    }
+    kernel_field(own, own.size(), surface.grid, o->kp, true, f, ws);
+    std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
+    std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
+  }
+  const double alone = fine_field_error(*s, surface);
+  auto merged_error = [&](double scale) {
+    Super_resolved_surface copy = surface;
+    Similar_samples_parameters sp;
+    sp.refit = &refit;
+    sp.difference_scale = scale;
+    Progress progress(nullptr);
+    merge_similar_samples(s->patches, copy, o->kp, true, sp, 2, progress);
+    return fine_field_error(*s, copy);
+  };
+  const double alike = merged_error(0.), weighed = merged_error(Similar_samples_parameters().difference_scale);
+  std::printf("alone %.6f, merged alike %.6f, weighed %.6f\n", alone, alike, weighed);
+  EXPECT_LT(weighed, 0.9 * alike);
 }
 
 // Where the patch alone is already exact (a sinusoid, which the kernel's waves represent), the merge

@@ -316,6 +316,10 @@ struct Similar_samples_parameters
   std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
   std::size_t kept = 16;        ///< best by the exact comparison, ranked again for the merge
   std::size_t merged = 2;       ///< similar patches whose samples are merged
+  /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
+  /// the variance of the difference of its fine field from the query's after registration, `sigma^2`
+  /// the noise the kernel's nugget stands for in the query's heights (0: every one weighs 1)
+  double difference_scale = 64.;
   /// the patches to refit (all the valid ones when null); every valid patch can lend its samples
   const std::vector<std::uint8_t>* refit = nullptr;
 };
@@ -471,6 +475,21 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
     for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
       w.samples.push_back(Weighted_sample{patches.samples[k].u, patches.samples[k].v, patches.samples[k].h, 1.f});
     const std::size_t own_count = w.samples.size();
+    // the noise of the query's heights, as the kernel's nugget says: nugget / (1 + nugget) of their
+    // variance over the patch's disc
+    double noise = 0;
+    {
+      double s1 = 0, s2 = 0, c = 0;
+      for(const Weighted_sample& x : w.samples)
+        if(x.u * x.u + x.v * x.v <= half * half)
+        {
+          s1 += x.h;
+          s2 += double(x.h) * x.h;
+          ++c;
+        }
+      if(c > 1)
+        noise = kp.nugget / (1. + kp.nugget) * std::max(0., s2 / c - (s1 / c) * (s1 / c));
+    }
     const double reach = half + kp.length;
     std::size_t used = 0;
     for(std::size_t k = 0; k < order.size() && used < sp.merged; ++k)
@@ -478,9 +497,18 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       if(!std::isfinite(rank[order[k]]))
         continue;
       Oriented_match& m = w.found[order[k]];
-      if(!std::isfinite(refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m)))
+      const double difference = refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m);
+      if(!std::isfinite(difference))
         continue;
       ++used;
+      // A similar patch is only as good as its registration: on a bumpy sphere at 0.01% noise the lifted
+      // samples of the two merged are 2 (first decile) to 15 (last) times as far from the truth as the
+      // query's own, and their fields' difference after registration ranks them (doc/results.md,
+      // session 20). Weighing them by it, rather than keeping or refusing them, keeps the ones that
+      // fill the query's sampling gaps, still better there than its own field.
+      const float weight = sp.difference_scale > 0 && noise > 0
+                               ? static_cast<float>(1. / (1. + difference / (sp.difference_scale * noise)))
+                               : 1.f;
       for(std::size_t s = patches.sample_offset[m.patch]; s < patches.sample_offset[m.patch + 1]; ++s)
       {
         double lu, lv;
@@ -488,7 +516,7 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
         if(std::abs(lu) > reach || std::abs(lv) > reach)
           continue;
         w.samples.push_back(Weighted_sample{static_cast<float>(lu), static_cast<float>(lv),
-                                            static_cast<float>(patches.samples[s].h + m.dh), 1.f});
+                                            static_cast<float>(patches.samples[s].h + m.dh), weight});
       }
     }
     if(used == 0)
