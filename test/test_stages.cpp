@@ -944,6 +944,24 @@ struct Own_fields
   Kernel_parameters kp;
 };
 
+/// Patch i's fine field from its own samples alone (kernel `kp`), written into `surface`; false if no
+/// bin is valid.
+bool fit_own_field(const Sinusoid_scan& s, std::size_t i, const Kernel_parameters& kp, Super_resolved_surface& surface)
+{
+  std::vector<Weighted_sample> own;
+  for(std::size_t k = s.patches.sample_offset[i]; k < s.patches.sample_offset[i + 1]; ++k)
+    own.push_back(Weighted_sample{s.patches.samples[k].u, s.patches.samples[k].v, s.patches.samples[k].h, 1.f});
+  Height_field f;
+  Height_field_workspace ws;
+  kernel_field(own, own.size(), surface.grid, kp, true, f, ws);
+  if(f.number_of_valid_bins() == 0)
+    return false;
+  const int nsr = surface.grid.size();
+  std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
+  std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
+  return true;
+}
+
 std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side)
 {
   auto o = std::make_unique<Own_fields>();
@@ -959,23 +977,9 @@ std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side)
   surface.heights.assign(n * nsr, 0.f);
   surface.bin_valid.assign(n * nsr, 0);
   surface.patch_valid.assign(n, 0);
-  std::vector<Weighted_sample> own;
-  Height_field f;
-  Height_field_workspace ws;
   for(std::size_t i = 0; i < n; ++i)
-  {
-    if(!s.patches.patch_valid[i])
-      continue;
-    own.clear();
-    for(std::size_t k = s.patches.sample_offset[i]; k < s.patches.sample_offset[i + 1]; ++k)
-      own.push_back(Weighted_sample{s.patches.samples[k].u, s.patches.samples[k].v, s.patches.samples[k].h, 1.f});
-    kernel_field(own, own.size(), surface.grid, o->kp, true, f, ws);
-    if(f.number_of_valid_bins() == 0)
-      continue;
-    surface.patch_valid[i] = 1;
-    std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
-    std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
-  }
+    if(s.patches.patch_valid[i])
+      surface.patch_valid[i] = fit_own_field(s, i, o->kp, surface);
   return o;
 }
 
@@ -1022,7 +1026,7 @@ struct Merge_errors
   double alone = 0, merged = 0;
 };
 
-Merge_errors merge_errors(const Sinusoid_scan& s, Similar_samples_parameters sp = Similar_samples_parameters())
+Merge_errors merge_errors(const Sinusoid_scan& s)
 {
   auto o = own_fields(s, 13);
   Merge_errors e;
@@ -1036,6 +1040,7 @@ Merge_errors merge_errors(const Sinusoid_scan& s, Similar_samples_parameters sp 
       refit[i] = 1;
       ++measured;
     }
+  Similar_samples_parameters sp;
   sp.refit = &refit;
   Progress progress(nullptr);
   const Similar_samples_summary summary = merge_similar_samples(s.patches, o->surface, o->kp, true, sp, 2, progress);
@@ -1070,11 +1075,7 @@ TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
   std::uniform_real_distribution<double> level(0., 0.5 * s->A);
   std::normal_distribution<double> gauss(0., 1.);
   Super_resolved_surface& surface = o->surface;
-  const int nsr = surface.grid.size();
   std::vector<std::uint8_t> refit(s->patches.size(), 0);
-  std::vector<Weighted_sample> own;
-  Height_field f;
-  Height_field_workspace ws;
   for(std::size_t i = 0; i < s->patches.size(); ++i)
   {
     if(is_measured(*s, surface, i))
@@ -1085,15 +1086,9 @@ TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
     if(!surface.patch_valid[i])
       continue;
     const double sigma = level(rng);
-    own.clear();
     for(std::size_t k = s->patches.sample_offset[i]; k < s->patches.sample_offset[i + 1]; ++k)
-    {
       s->patches.samples[k].h += static_cast<float>(sigma * gauss(rng));
-      own.push_back(Weighted_sample{s->patches.samples[k].u, s->patches.samples[k].v, s->patches.samples[k].h, 1.f});
-    }
-    kernel_field(own, own.size(), surface.grid, o->kp, true, f, ws);
-    std::copy(f.height.begin(), f.height.end(), surface.heights.begin() + i * nsr);
-    std::copy(f.valid.begin(), f.valid.end(), surface.bin_valid.begin() + i * nsr);
+    fit_own_field(*s, i, o->kp, surface);
   }
   const double alone = fine_field_error(*s, surface);
   auto merged_error = [&](double scale) {
