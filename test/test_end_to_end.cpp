@@ -104,6 +104,21 @@ TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
   EXPECT_LT(m.qsr.coverage, 1.03 * a.qsr.coverage); // covers as well: the refit changes the heights only
 }
 
+// With the merge the patches are wider (merge_patch_radius(): 5 spacings on a sphere of radius 0.6):
+// the two twins merged are then true copies of the query's detail, registered finely (doc/results.md,
+// session 21). On a bumpy sphere of 4,000 points at 0.01% noise the merge is then 0.28 of the default
+// run's error (0.000204 against 0.000735), against 0.69 over the default 3 spacings.
+TEST(EndToEnd, MergedSimilarSamplesOnWiderPatchesRecoverTheDetail)
+{
+  psr::Qsr_options merged;
+  merged.merge_similar_samples = true;
+  const Outcome m = evaluate("bumpy-sphere", 3000, 4., merged);
+  const Outcome d = evaluate("bumpy-sphere", 3000, 4.);
+  EXPECT_LT(m.qsr.accuracy, 0.45 * d.qsr.accuracy);
+  EXPECT_LT(m.qsr.accuracy, 1.5 * m.input.accuracy); // near the input's own noise (1.3 times; 3 over 3 spacings)
+  EXPECT_LT(m.qsr.coverage, 1.03 * d.qsr.coverage);
+}
+
 // The frames and the shapes of the kernel. The quadric frames fitted over three patch radii (the surface
 // under the detail) are measured to be 26 to 41% more accurate than the paper's over one (sinusoid-plane
 // and knurled torus, 10,000 points, 4 spacings per period: 0.000334 against 0.000453, 0.000538 against

@@ -231,6 +231,32 @@ TEST(LocalFrame, MedianResidualMeasuresTheNoiseAndChoosesL1OnlyUnderHeavyNoise)
   EXPECT_EQ(median_frame_residual(two, up, Point_index(two), 0.5), 0.);
 }
 
+// The curvature under the detail, for the merge's patch radius (merge_patch_radius()): the frames over
+// nine spacings average a texture out, so that its median is the surface's own.
+TEST(LocalFrame, MedianCurvatureIsTheSurfacesUnderTheDetail)
+{
+  const Cloud ball = sphere(0.6, 8000, 7); // spacing about 0.024
+  const Frame_medians round = median_frames(ball.p, ball.n, Point_index(ball.p), 9 * 0.024);
+  EXPECT_GT(round.curvature, 0.9 / 0.6);
+  EXPECT_LT(round.curvature, 1.1 / 0.6);
+  const double spacing = 0.01, amplitude = spacing / 3, period = 4 * spacing;
+  auto detail = [&](double x, double y) {
+    return amplitude * std::sin(2 * pi * x / period) * std::sin(2 * pi * y / period);
+  };
+  const Cloud textured = height_field(0.5, 10000, detail, 6);
+  const Frame_medians flat = median_frames(textured.p, textured.n, Point_index(textured.p), 9 * spacing);
+  // the texture's own curvature is amplitude (2 pi / period)^2, about 8: the frames keep a few percent
+  EXPECT_LT(flat.curvature, 0.05 * amplitude * std::pow(2 * pi / period, 2));
+  // one-directional ridges: over 3 spacings their curvature still shows (9 on a sinusoid plane of 4,000
+  // points against 0.19 over 9)
+  auto ridges = [&](double x, double) { return amplitude * std::sin(2 * pi * x / period); };
+  const Cloud ridged = height_field(0.5, 10000, ridges, 6);
+  EXPECT_LT(median_frames(ridged.p, ridged.n, Point_index(ridged.p), 9 * spacing).curvature,
+            0.05 * amplitude * std::pow(2 * pi / period, 2));
+  EXPECT_NEAR(flat.residual, median_frame_residual(textured.p, textured.n, Point_index(textured.p), 9 * spacing),
+              1e-15);
+}
+
 TEST(LocalFrame, RefusesTooFewOrCollinearPoints)
 {
   std::vector<Vec3> few{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
@@ -824,6 +850,18 @@ TEST(PatchSynthesis, SuperResolvedHeightsBeatTheLowResolutionOnes)
 
 // ---------------------------------------------------------------------------------------------------
 // Stage 4b: the similar patches' samples merged into the fine fields
+
+// The merge's patch radius: 5 spacings where the surface is flat enough, half its radius of curvature
+// where that is less, never under the 3 spacings of the default run.
+TEST(SimilarSamples, MergePatchRadiusIsFiveSpacingsWhereTheCurvatureAllows)
+{
+  const double spacing = 0.034;
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 0.), 5 * spacing);       // a plane
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.6), 5 * spacing); // a sphere of radius 0.6
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.32), 0.16);       // between
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.2), 3 * spacing); // a tube of radius 0.2
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.01), 3 * spacing);
+}
 
 // invariant_descriptor() does not see a turn or a mirror of the field, and sees a different field
 TEST(SimilarSamples, InvariantDescriptorIgnoresTurnsAndMirrors)

@@ -227,7 +227,13 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
                         "% of neighbouring normals point to opposite sides of the surface; orient them first, "
                         "e.g. with CGAL::mst_orient_normals()");
   if(s.patch_radius == 0)
+  {
     s.patch_radius = 3. * spacing;
+    if(s.merge_similar_samples && s.kernel_heights && s.max_similar > 0)
+      // the curvature of the frames a default run fits, over three patch radii
+      s.patch_radius =
+          merge_patch_radius(spacing, median_frames(points, normals, index, 3. * s.patch_radius).curvature);
+  }
   if(s.lr_side == 0)
   {
     // m_lr^2 = the mean number of points within the patch radius (paper section 7.1)
@@ -733,7 +739,9 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                              that are compared: about one period of the repeated texture.}
        \cgalParamType{floating scalar value}
        \cgalParamDefault{`0`, meaning 3 times the average spacing (`CGAL::compute_average_spacing()`,
-                         6 neighbours)}
+                         6 neighbours); with `merge_similar_samples`, 5 times where the surface's
+                         median radius of curvature is at least twice that, and between 3 and 5 times
+                         the spacing, half that radius, elsewhere}
      \cgalParamNEnd
      \cgalParamNBegin{similarity_radius}
        \cgalParamDescription{the radius `r_sim` of the similarity search: patches whose RMS height
@@ -795,10 +803,11 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                              every orientation (descriptors invariant under turns and mirrors, then an
                              exact comparison in 16 orientations, registered on the fine fields), and fit
                              its fine field again on its own samples and those of its two most similar
-                             patches. More accurate where the detail repeats (textured shapes of 4,000
-                             points at 0.01% noise: 0.72 to 0.99 of the error without it) and 2.5 to 8.5 times
-                             slower; not in the paper, and not yet the default (a smooth torus at 0.1%
-                             noise is 3% less accurate with it)}
+                             patches, over wider patches (see `patch_radius`). More accurate where the
+                             detail repeats (textured shapes of 4,000 points: 0.28 to 0.84 of the error
+                             without it at 0.01% noise, 0.61 to 0.78 at 0.1%) and 4 to 40 times slower;
+                             not in the paper, and not yet the default (a smooth torus at 0.1% noise is
+                             3% less accurate with it)}
        \cgalParamType{Boolean}
        \cgalParamDefault{`false`}
      \cgalParamNEnd

@@ -33,7 +33,8 @@ const char* const tool_usage =
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
     "  --merge-similar        refit each fine field with its two most similar patches' samples, found\n"
-    "                         in every orientation (more accurate on repeated detail, 2.5 to 8.5x slower)\n"
+    "                         in every orientation, over wider patches (more accurate on repeated\n"
+    "                         detail, 4 to 40x slower)\n"
     "  --quiet                print nothing but errors\n"
     "  -h, --help             this help\n";
 

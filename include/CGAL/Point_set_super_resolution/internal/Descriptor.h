@@ -148,28 +148,50 @@ struct Patch_builder
   }
 };
 
-/// The median, over about `probes` patches spread over the scan, of the RMS residual of their
-/// least-squares quadric frames (fit_local_frame() on the points within `radius`): the scale of what a
-/// quadric does not explain, noise and detail together; 0 when no probe could be fitted.
-inline double median_frame_residual(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
-                                    const Point_index& index, double radius, std::size_t probes = 200)
+/// The medians, over about `probes` patches spread over the scan, of what their least-squares quadric
+/// frames (fit_local_frame() on the points within `radius`) say: `residual`, the RMS residual, the
+/// scale of what a quadric does not explain, noise and detail together; `curvature`, the largest
+/// absolute principal curvature, the surface's under the detail where `radius` spans a few of its
+/// periods (over 9 spacings at 4,000 points: 1.79 on a bumpy sphere of radius 0.6, 2.67 on a textured
+/// cylinder of radius 0.4, 0.19 on a sinusoid plane, 5.28 on a torus whose tube has a radius of 0.25, over
+/// which the quadric bends). Both 0 when no probe could be fitted.
+struct Frame_medians
+{
+  double residual = 0, curvature = 0;
+};
+inline Frame_medians median_frames(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                   const Point_index& index, double radius, std::size_t probes = 200)
 {
   const std::size_t n = points.size(), stride = std::max<std::size_t>(1, n / std::max<std::size_t>(probes, 1));
   std::vector<std::uint32_t> nb;
   std::vector<Vec3> fit_points;
-  std::vector<double> residuals;
+  std::vector<double> residuals, curvatures;
   for(std::size_t i = 0; i < n; i += stride)
   {
     index.radius_query(points[i], radius, nb);
     gather_fit_points(points, i, nb, radius, fit_points);
     double rms = 0;
-    if(fit_local_frame(fit_points, normals[i], radius, false, &rms).is_valid() && std::isfinite(rms))
+    const Local_frame f = fit_local_frame(fit_points, normals[i], radius, false, &rms);
+    if(f.is_valid() && std::isfinite(rms))
+    {
       residuals.push_back(rms);
+      curvatures.push_back(std::max(std::abs(f.k1), std::abs(f.k2)));
+    }
   }
+  Frame_medians m;
   if(residuals.empty())
-    return 0;
-  std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
-  return residuals[residuals.size() / 2];
+    return m;
+  const std::size_t h = residuals.size() / 2;
+  std::nth_element(residuals.begin(), residuals.begin() + h, residuals.end());
+  std::nth_element(curvatures.begin(), curvatures.begin() + h, curvatures.end());
+  m.residual = residuals[h];
+  m.curvature = curvatures[h];
+  return m;
+}
+inline double median_frame_residual(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                    const Point_index& index, double radius, std::size_t probes = 200)
+{
+  return median_frames(points, normals, index, radius, probes).residual;
 }
 
 /// Whether the quadric frames are fitted on the L1 cost rather than by least squares, from the median

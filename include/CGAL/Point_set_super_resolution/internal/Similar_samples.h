@@ -311,6 +311,23 @@ typedef CGAL::Search_traits<double, Invariant_entry, const double*, Invariant_co
                             CGAL::Dimension_tag<invariant_descriptor_size>>
     Invariant_traits;
 
+/// The default patch radius of a run that merges similar samples: 5 spacings (not 3), but no more than
+/// half the surface's median radius of curvature (`median_curvature`, of median_frames() over 9
+/// spacings, the frames of a default run: over 3 a one-directional texture's ridges still show, 9.3 on
+/// a sinusoid plane against 0.19 over 9) and never less than 3 spacings. A larger patch tells a true copy of the
+/// query's detail from a look-alike and registers it more finely: on a bumpy sphere of 4,000 points, whose every patch
+/// has 47 exact copies, the two twins merged lie a median 0.21 spacings from one at 0.01% noise and 3.8 at 0.1% (not
+/// copies) with 3-spacing patches, 0.26 and 0.31 with 5-spacing ones, whose registration also leaves half the shift
+/// (0.032 spacings against 0.055) and a third of the turn (doc/results.md, session 21). The quadric frames bound it:
+/// over 4 or 5 spacings of a knurled torus whose tube has a radius of 0.25 (6.4 spacings), the merge is 25 and 55% less
+/// accurate than over 3 at 0.01% noise.
+inline double merge_patch_radius(double spacing, double median_curvature)
+{
+  const double narrowest = 3. * spacing, widest = 5. * spacing;
+  const double bound = median_curvature > 0 ? 0.5 / median_curvature : widest;
+  return std::max(narrowest, std::min(widest, bound));
+}
+
 struct Similar_samples_parameters
 {
   std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
