@@ -245,14 +245,14 @@ TEST(LocalFrame, MedianCurvatureIsTheSurfacesUnderTheDetail)
   };
   const Cloud textured = height_field(0.5, 10000, detail, 6);
   const Frame_medians flat = median_frames(textured.p, textured.n, Point_index(textured.p), 9 * spacing);
-  // the texture's own curvature is amplitude (2 pi / period)^2, about 8: the frames keep a few percent
-  EXPECT_LT(flat.curvature, 0.05 * amplitude * std::pow(2 * pi / period, 2));
+  // the texture's own curvature, about 82: the frames keep under 5% of it
+  const double texture_curvature = amplitude * std::pow(2 * pi / period, 2);
+  EXPECT_LT(flat.curvature, 0.05 * texture_curvature);
   // one-directional ridges: over 3 spacings their curvature still shows (9 on a sinusoid plane of 4,000
   // points against 0.19 over 9)
   auto ridges = [&](double x, double) { return amplitude * std::sin(2 * pi * x / period); };
   const Cloud ridged = height_field(0.5, 10000, ridges, 6);
-  EXPECT_LT(median_frames(ridged.p, ridged.n, Point_index(ridged.p), 9 * spacing).curvature,
-            0.05 * amplitude * std::pow(2 * pi / period, 2));
+  EXPECT_LT(median_frames(ridged.p, ridged.n, Point_index(ridged.p), 9 * spacing).curvature, 0.05 * texture_curvature);
   EXPECT_NEAR(flat.residual, median_frame_residual(textured.p, textured.n, Point_index(textured.p), 9 * spacing),
               1e-15);
 }

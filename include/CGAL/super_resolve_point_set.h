@@ -226,10 +226,12 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
                         std::to_string(static_cast<int>(std::lround(100 * report.orientation_conflict_fraction))) +
                         "% of neighbouring normals point to opposite sides of the surface; orient them first, "
                         "e.g. with CGAL::mst_orient_normals()");
+  // stage 4b runs (and widens the default patches)
+  const bool merge = s.merge_similar_samples && s.kernel_heights && s.max_similar > 0;
   if(s.patch_radius == 0)
   {
     s.patch_radius = 3. * spacing;
-    if(s.merge_similar_samples && s.kernel_heights && s.max_similar > 0)
+    if(merge)
       // the curvature of the frames a default run fits, over three patch radii
       s.patch_radius =
           merge_patch_radius(spacing, median_frames(points, normals, index, 3. * s.patch_radius).curvature);
@@ -404,7 +406,6 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   stage_done("similar patches");
 
   // stage 4: super-resolved patches (and 4b, when asked, shares its span of the progress)
-  const bool merge = s.merge_similar_samples && s.kernel_heights && s.max_similar > 0;
   progress.begin_stage(0.5, merge ? 0.1 : 0.25);
   Super_resolved_surface surface;
   surface.patches = &patches;
@@ -740,8 +741,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
        \cgalParamType{floating scalar value}
        \cgalParamDefault{`0`, meaning 3 times the average spacing (`CGAL::compute_average_spacing()`,
                          6 neighbours); with `merge_similar_samples`, 5 times where the surface's
-                         median radius of curvature is at least twice that, and between 3 and 5 times
-                         the spacing, half that radius, elsewhere}
+                         median radius of curvature is at least 10 spacings, half that radius where it
+                         is between 6 and 10, and 3 times below}
      \cgalParamNEnd
      \cgalParamNBegin{similarity_radius}
        \cgalParamDescription{the radius `r_sim` of the similarity search: patches whose RMS height
