@@ -45,7 +45,10 @@ config=$(dirname "$(find "$dir/cgal" -name CGALConfig.cmake | head -n 1)")
 version=$(sed -n 's/^#define CGAL_VERSION \(.*\)$/\1/p' "$dir/cgal/usr/include/CGAL/version.h")
 echo "cgal6: building against CGAL $version from Debian unstable (log in build-cgal6.log)"
 
-cmake -S . -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DCGAL_DIR="$config" -DPSR_BUILD_BENCHMARK=OFF >> "$log" 2>&1 ||
+# -O1, not Release's -O3: this build checks that the package compiles and behaves under CGAL 6, and -O3
+# spends about 500 of this script's 717 s compiling (the tests run about 1.5x slower at -O1)
+cmake -S . -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" -DCGAL_DIR="$config" \
+  -DPSR_BUILD_BENCHMARK=OFF >> "$log" 2>&1 ||
   { tail -n 50 "$log"; exit 1; }
 grep -q "$dir/cgal/usr/include" "$dir/build/CMakeFiles/psr_support.dir/flags.make" ||
   { echo "cgal6: the build does not use the downloaded CGAL headers"; exit 1; }

@@ -1373,6 +1373,54 @@ TEST(PatchSynthesis, AnisotropicKernelFollowsTheRidgesOfAOneDirectionalDetail)
   EXPECT_EQ(c_iso.height, c_aniso.height);
 }
 
+// The leave-one-out residuals come from the diagonal of the kernel matrix's inverse; gather() puts the
+// samples within the leave-one-out radius last, and inverse_diagonal() inverts only the factor's
+// trailing block for them: their diagonal is that of the whole inverse, and the other samples' is not
+// computed (0), so loo_error() over that radius is the same as with every sample's.
+TEST(PatchSynthesis, LeaveOneOutDiagonalOfTheInnerSamplesIsTheWholeInverses)
+{
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> U(-1.f, 1.f);
+  std::vector<Weighted_sample> s;
+  for(int i = 0; i < 300; ++i)
+  {
+    const float u = U(rng), v = U(rng);
+    s.push_back(Weighted_sample{u, v, static_cast<float>(0.1 * std::sin(7 * u) * std::cos(5 * v)), 1.f});
+  }
+  const double radius = 0.6;
+  Kernel_heights kh;
+  kh.length = 0.15;
+  kh.nugget = 1e-3;
+  const std::size_t m = kh.gather(
+      s, s.size(), 0.9, [](double, double) { return 0.; }, radius);
+  ASSERT_EQ(m, kh.u.size());
+  ASSERT_GT(kh.loo_first, m / 4);
+  ASSERT_LT(kh.loo_first, 3 * m / 4);
+  for(std::size_t k = 0; k < m; ++k)
+    EXPECT_EQ(kh.u[k] * kh.u[k] + kh.v[k] * kh.v[k] <= radius * radius, k >= kh.loo_first) << k;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  ASSERT_TRUE(kh.factorise(llt) && kh.solve(llt, false));
+  const Eigen::VectorXd whole = kh.K.inverse().diagonal();
+  const Eigen::VectorXd inner = inverse_diagonal(llt, m, kh.loo_first);
+  for(std::size_t k = 0; k < m; ++k)
+  {
+    if(k < kh.loo_first)
+      EXPECT_EQ(inner[k], 0.) << k;
+    else
+      EXPECT_NEAR(inner[k], whole[k], 1e-9 * whole[k]) << k;
+  }
+  std::size_t c_inner = 0, c_whole = 0;
+  const double e_inner = kh.loo_error(inner, radius, c_inner), e_whole = kh.loo_error(whole, radius, c_whole);
+  EXPECT_EQ(c_inner, m - kh.loo_first);
+  EXPECT_EQ(c_inner, c_whole);
+  EXPECT_NEAR(e_inner, e_whole, 1e-9 * e_whole);
+  // by default every sample is an inner one, in the given order
+  Kernel_heights all;
+  all.gather(s, s.size(), 0.9, [](double, double) { return 0.; });
+  EXPECT_EQ(all.loo_first, 0u);
+  EXPECT_EQ(all.u.size(), m);
+}
+
 // The waves of a two-directional periodic detail (find_plane_waves(), choose_waves()): found with their
 // wave vectors, they fill the holes of an irregular sampling that a Gaussian kernel bridges with
 // bumps; on noise over a smooth surface none is taken, and the field is the one without them.

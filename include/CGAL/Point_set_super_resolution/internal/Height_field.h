@@ -397,25 +397,41 @@ struct Kernel_heights
   Eigen::MatrixXd K;
   Eigen::VectorXd alpha;
 
+  /// the gathered samples from this index on are those within the leave-one-out radius of gather()
+  std::size_t loo_first = 0;
+
   /// Keeps the samples of `samples[0, n)` within `extent` of the origin (in both coordinates);
-  /// `prior_at(u, v)` gives the prior mean at a sample. Returns their count.
+  /// `prior_at(u, v)` gives the prior mean at a sample. Those within `loo_radius` of the origin, the
+  /// only ones whose leave-one-out residuals loo_error() will be asked for, come last, from `loo_first`
+  /// on: inverse_diagonal() then inverts the trailing block of the factor only (by default every
+  /// sample is one of them, in the given order). Returns their count.
   template <typename Prior>
-  std::size_t gather(const std::vector<Weighted_sample>& samples, std::size_t n, double extent, Prior&& prior_at)
+  std::size_t gather(const std::vector<Weighted_sample>& samples, std::size_t n, double extent, Prior&& prior_at,
+                     double loo_radius = std::numeric_limits<double>::infinity())
   {
     u.clear();
     v.clear();
     h.clear();
     w.clear();
     prior.clear();
-    for(std::size_t k = 0; k < n; ++k)
-      if(std::abs(samples[k].u) <= extent && std::abs(samples[k].v) <= extent && samples[k].weight > 0)
+    const double r2 = loo_radius * loo_radius;
+    for(int inner = 0; inner < 2; ++inner)
+    {
+      if(inner)
+        loo_first = u.size();
+      for(std::size_t k = 0; k < n; ++k)
       {
-        u.push_back(samples[k].u);
-        v.push_back(samples[k].v);
+        const double su = samples[k].u, sv = samples[k].v;
+        if(std::abs(su) > extent || std::abs(sv) > extent || !(samples[k].weight > 0) ||
+           (su * su + sv * sv <= r2) != (inner == 1))
+          continue;
+        u.push_back(su);
+        v.push_back(sv);
         h.push_back(samples[k].h);
         w.push_back(samples[k].weight);
-        prior.push_back(prior_at(samples[k].u, samples[k].v));
+        prior.push_back(prior_at(su, sv));
       }
+    }
     return u.size();
   }
 
@@ -581,12 +597,23 @@ struct Kernel_heights
   }
 };
 
-/// Diagonal of the inverse of the factorised matrix.
-inline Eigen::VectorXd inverse_diagonal(const Eigen::LLT<Eigen::MatrixXd>& llt, std::size_t m)
+/// The diagonal of the inverse of the factorised `m` x `m` matrix from row `first` on (0 before it).
+/// (A^-1)_jj = |L^-1 e_j|^2, and L^-1 being lower triangular, its columns from `first` on are those of
+/// the inverse of L's trailing block: only that block is inverted, (m - first)^3 operations instead of
+/// m^3. With the samples whose leave-one-out error is not asked for placed first
+/// (Kernel_heights::gather()), the block is the patch's disc within the square the kernel fit takes, a
+/// fifth to a third of the samples (a bumpy sphere of 4,000 points: the fine fields 7% faster, 19% with
+/// the merge's 5-spacing patches, with the same output; doc/results.md, session 22).
+inline Eigen::VectorXd inverse_diagonal(const Eigen::LLT<Eigen::MatrixXd>& llt, std::size_t m, std::size_t first = 0)
 {
-  // L^-1 column by column: (A^-1)_jj = |L^-1 e_j|^2
-  const Eigen::MatrixXd Linv = llt.matrixL().solve(Eigen::MatrixXd::Identity(m, m));
-  return Linv.colwise().squaredNorm().transpose();
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(m);
+  if(first >= m)
+    return d;
+  const Eigen::Index r = static_cast<Eigen::Index>(m - first);
+  const Eigen::MatrixXd inverse = llt.matrixLLT().bottomRightCorner(r, r).template triangularView<Eigen::Lower>().solve(
+      Eigen::MatrixXd::Identity(r, r));
+  d.tail(r) = inverse.colwise().squaredNorm().transpose();
+  return d;
 }
 
 /// Estimates the heights of the bins of `grid` from `samples`. The tangential weight of a sample at

@@ -170,7 +170,7 @@ inline bool kernel_is_better(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& ll
   if(!kh.factorise(trial) || !kh.solve(trial, false))
     return false;
   std::size_t c = 0;
-  const double e = kh.loo_error(inverse_diagonal(trial, kh.u.size()), radius, c);
+  const double e = kh.loo_error(inverse_diagonal(trial, kh.u.size(), kh.loo_first), radius, c);
   if(c != count || !(e < best))
     return false;
   best = e;
@@ -193,7 +193,7 @@ inline double choose_anisotropy(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
   if(ratio > 0.15)
     return ratio;
   std::size_t count = 0;
-  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size()), radius, count);
+  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, count);
   double best_aspect = 1;
   kh.gu = gu;
   kh.gv = gv;
@@ -483,7 +483,7 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
     }
   };
   std::size_t count = 0;
-  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size()), radius, count);
+  double best = kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, count);
   std::size_t chosen = 0;
   Eigen::LLT<Eigen::MatrixXd> trial;
   for(std::size_t q = 1; q <= steps.size(); ++q)
@@ -526,13 +526,15 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
   const double edge = radius - 0.5 * grid.bin_width;
   const double extent = radius + kp.reach * kp.length; // of the samples taken, and of the waves' search
-  kh.gather(samples, n_own, extent, [&](double u, double v) {
+  const auto prior_at = [&](double u, double v) {
     double H = 0;
     if(has_prior && !prior.interpolate(std::max(-edge, std::min(edge, u)), std::max(-edge, std::min(edge, v)), H) &&
        u * u + v * v <= 0.25 * radius * radius)
       prior_everywhere = false; // where the comparison is made
     return H;
-  });
+  };
+  // the leave-one-out errors are of the samples within the patch radius (and half of it, for the prior)
+  kh.gather(samples, n_own, extent, prior_at, radius);
   has_prior = has_prior && prior_everywhere;
   Eigen::LLT<Eigen::MatrixXd> llt;
   if(!kh.factorise(llt) || !kh.solve(llt, false))
@@ -569,7 +571,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   bool use_prior = false;
   if(has_prior)
   {
-    const Eigen::VectorXd d = inverse_diagonal(llt, kh.u.size());
+    const Eigen::VectorXd d = inverse_diagonal(llt, kh.u.size(), kh.loo_first);
     std::size_t c0 = 0, c1 = 0;
     const double e0 = kh.loo_error(d, 0.5 * radius, c0);
     if(kh.solve(llt, true))
@@ -642,12 +644,13 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
         Kernel_heights kh;
         kh.length = l * spacing;
         kh.nugget = g;
-        kh.gather(samples, samples.size(), radius + 2. * kh.length, [](double, double) { return 0.; });
+        kh.gather(
+            samples, samples.size(), radius + 2. * kh.length, [](double, double) { return 0.; }, 0.5 * radius);
         Eigen::LLT<Eigen::MatrixXd> llt;
         if(!kh.factorise(llt) || !kh.solve(llt, false))
           continue;
         std::size_t c = 0;
-        e += kh.loo_error(inverse_diagonal(llt, kh.u.size()), 0.5 * radius, c);
+        e += kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), 0.5 * radius, c);
         count += c;
       }
       if(count > 0 && e / double(count) < best)
