@@ -45,6 +45,33 @@ check "orients normals with random signs, and says so" "[ $rc -eq 0 ] && echo \"
 out=$("$tool" "$dir/in.xyz" -o "$dir/o2.xyz" 2>&1)
 check "no orientation warning on oriented normals" "! echo \"\$out\" | grep -q 'not consistently oriented'"
 
+# the fraction of a torus's (R = 0.6, about the z axis; a copy moved by 1000 in x) output normals that
+# point outwards, per copy: "outward_fraction FILE COPY" (COPY 0 or 1)
+outward_fraction() {
+  awk -v copy="$2" '{ x = $1; c = (x > 500); if (c) x -= 1000; if (c != copy) next;
+    r = sqrt(x * x + $2 * $2); d = (x - 0.6 * x / r) * $4 + ($2 - 0.6 * $2 / r) * $5 + $3 * $6;
+    n++; if (d > 0) o++ } END { printf "%.4f", (n ? o / n : 0) }' "$1"
+}
+# one stray point above a scan without normals: dropped, and the rest oriented (the orientation starts
+# from the highest point, and from the stray none was oriented)
+{ cat "$dir/nonormals.xyz"; echo "0.01 0.01 3.1"; } > "$dir/stray.xyz"
+out=$("$tool" "$dir/stray.xyz" -o "$dir/stray_out.xyz" 2>&1); rc=$?
+f=$(outward_fraction "$dir/stray_out.xyz" 0)
+check "a stray point is dropped, and the normals point outwards ($f)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'dropped 1 isolated point' && ! echo \"\$out\" | grep -q 'could not be oriented' && awk 'BEGIN { exit !($f > 0.99) }'"
+out=$("$tool" "$dir/stray.xyz" -o "$dir/stray_out2.xyz" --remove-outliers 2>&1); rc=$?
+check "--remove-outliers removes the stray before the normals are estimated" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^removed 1 outliers' && cmp -s '$dir/stray_out.xyz' '$dir/stray_out2.xyz'"
+out=$("$tool" "$dir/in.xyz" -o "$dir/clean_out.xyz" --remove-outliers 2>&1); rc=$?
+check "--remove-outliers removes nothing from a clean scan" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^removed 0 outliers'"
+# two separate objects: each part's normals are estimated and oriented on their own
+{ cat "$dir/nonormals.xyz"; awk '{ print $1 + 1000, $2, $3 }' "$dir/nonormals.xyz"; } > "$dir/two.xyz"
+out=$("$tool" "$dir/two.xyz" -o "$dir/two_out.xyz" 2>&1); rc=$?
+f0=$(outward_fraction "$dir/two_out.xyz" 0); f1=$(outward_fraction "$dir/two_out.xyz" 1)
+check "two objects without normals: both oriented outwards ($f0, $f1)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '2 separate parts' && awk 'BEGIN { exit !($f0 > 0.99 && $f1 > 0.99) }'"
+{ cat "$dir/unoriented.xyz"; awk '{ $1 += 1000; print }' "$dir/unoriented.xyz"; } > "$dir/two_unoriented.xyz"
+out=$("$tool" "$dir/two_unoriented.xyz" -o "$dir/two_uo.xyz" 2>&1); rc=$?
+f0=$(outward_fraction "$dir/two_uo.xyz" 0); f1=$(outward_fraction "$dir/two_uo.xyz" 1)
+check "two objects with random-sign normals: both oriented outwards ($f0, $f1)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'not consistently oriented' && awk 'BEGIN { exit !($f0 > 0.99 && $f1 > 0.99) }'"
+
 { echo "garbage line"; head -n 1500 "$dir/in.xyz"; echo "1 2"; echo "nan nan nan 0 0 1"; tail -n +1501 "$dir/in.xyz"; } > "$dir/garbage.xyz"
 out=$("$tool" "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
 check "skips garbage lines with a warning and drops non-finite points" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'skipped 2 unreadable lines' && echo \"\$out\" | grep -q 'ignored 1 points'"

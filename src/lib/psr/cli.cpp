@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace psr {
@@ -137,6 +138,16 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
   return t;
 }
 
+namespace {
+/// a length with its significant digits (a scan may be in metres or in micrometres)
+std::string format_number(double x)
+{
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3g", x);
+  return buffer;
+}
+} // namespace
+
 std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, const std::string& name)
 {
   std::vector<std::string> messages;
@@ -156,43 +167,91 @@ std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, c
     if(pts.empty())
       throw File_error("'" + name + "' holds no point with finite coordinates");
   }
-  const unsigned int k = 18;
-  if(!in.has_normals)
-  {
-    if(pts.size() < 20)
-      throw File_error("'" + name + "' has too few points (" + std::to_string(pts.size()) + ") to estimate normals");
-    estimate_normals(pts, k);
-    const std::size_t unoriented = orient_normals_mst(pts, k);
-    messages.push_back("estimated normals by jet fitting (18 neighbours) and oriented them by MST" +
-                       (unoriented ? " (" + std::to_string(unoriented) + " could not be oriented)" : std::string()));
-  }
-  else
-  {
-    const double conflicts = orientation_conflict_fraction(pts);
-    if(conflicts > CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction)
-    {
-      // the file's normals have random signs (a scanner's or PCA's): keep their directions, orient them
-      const std::size_t before = pts.size();
-      pts.erase(std::remove_if(pts.begin(), pts.end(),
-                               [](const Oriented_point& q) { return !q.n.allFinite() || !(q.n.norm() > 0); }),
-                pts.end());
-      if(pts.size() < 20)
-        throw File_error("'" + name + "' has too few points with normals (" + std::to_string(pts.size()) +
-                         ") to orient them");
-      const std::size_t unoriented = orient_normals_mst(pts, k);
-      messages.push_back(
-          "warning: the normals are not consistently oriented (" + std::to_string(std::lround(100 * conflicts)) +
-          "% of neighbouring normals point to opposite sides); oriented them by MST (18 neighbours)" +
-          (unoriented ? ", " + std::to_string(unoriented) + " could not be oriented" : std::string()) +
-          (pts.size() < before ? ", " + std::to_string(before - pts.size()) + " points with zero normals dropped"
-                               : std::string()));
-    }
-  }
+  // outliers first: a stray point spoils the normals of its neighbours and, at the top of the scan, the
+  // orientation of all of them (the orientation starts from the highest point)
   if(remove_outliers)
   {
     const std::size_t removed = psr::remove_outliers(pts);
     messages.push_back("removed " + std::to_string(removed) + " outliers (CGAL::remove_outliers, 24 neighbours)");
   }
+  const unsigned int k = 18;
+  double conflicts = 0;
+  if(in.has_normals)
+  {
+    conflicts = orientation_conflict_fraction(pts);
+    if(conflicts <= CGAL::Point_set_super_resolution::maximum_orientation_conflict_fraction)
+      return messages; // the file's normals are used as they are
+    // the file's normals have random signs (a scanner's or PCA's): keep their directions, orient them
+    const std::size_t before = pts.size();
+    pts.erase(std::remove_if(pts.begin(), pts.end(),
+                             [](const Oriented_point& q) { return !q.n.allFinite() || !(q.n.norm() > 0); }),
+              pts.end());
+    if(pts.size() < 20)
+      throw File_error("'" + name + "' has too few points with normals (" + std::to_string(pts.size()) +
+                       ") to orient them");
+    if(pts.size() < before)
+      messages.push_back("warning: dropped " + std::to_string(before - pts.size()) + " points with zero normals");
+  }
+  else if(pts.size() < 20)
+    throw File_error("'" + name + "' has too few points (" + std::to_string(pts.size()) + ") to estimate normals");
+
+  // Normals are estimated and oriented on each separate part of the scan on its own: the orientation
+  // propagates from a part's highest point along its neighbours and cannot cross to another part (a second
+  // object's normals came out half flipped); a part of fewer than 20 points is a stray, dropped.
+  const std::size_t smallest_part = 20;
+  double link = 0;
+  const std::vector<std::vector<std::uint32_t>> parts = separate_parts(pts, k, 4., link);
+  std::size_t strays = 0, stray_groups = 0, kept_parts = 0;
+  for(const std::vector<std::uint32_t>& part : parts)
+    if(part.size() < smallest_part)
+    {
+      strays += part.size();
+      ++stray_groups;
+    }
+    else
+      ++kept_parts;
+  if(kept_parts == 0)
+    throw File_error("'" + name + "' has no group of " + std::to_string(smallest_part) +
+                     " points with neighbours closer than " + format_number(link) + " to estimate normals on");
+  std::size_t unoriented = 0;
+  auto estimate_and_orient = [&](Oriented_points& part) {
+    if(!in.has_normals)
+      estimate_normals(part, k);
+    unoriented += orient_normals_mst(part, k);
+  };
+  if(parts.size() == 1)
+    estimate_and_orient(pts);
+  else
+  {
+    Oriented_points all;
+    for(const std::vector<std::uint32_t>& part : parts)
+    {
+      if(part.size() < smallest_part)
+        continue;
+      Oriented_points p;
+      p.reserve(part.size());
+      for(std::uint32_t i : part)
+        p.push_back(pts[i]);
+      estimate_and_orient(p);
+      all.insert(all.end(), p.begin(), p.end());
+    }
+    pts.swap(all);
+  }
+  std::string what = in.has_normals
+                         ? "warning: the normals are not consistently oriented (" +
+                               std::to_string(std::lround(100 * conflicts)) +
+                               "% of neighbouring normals point to opposite sides); oriented them by MST"
+                         : std::string("estimated normals by jet fitting (18 neighbours) and oriented them by MST");
+  if(kept_parts > 1)
+    what += ", on each of the " + std::to_string(kept_parts) + " separate parts of the scan on its own";
+  if(unoriented)
+    what += " (" + std::to_string(unoriented) + " could not be oriented)";
+  messages.push_back(what);
+  if(strays)
+    messages.push_back("warning: dropped " + std::to_string(strays) + " isolated point" + (strays > 1 ? "s" : "") +
+                       " (" + std::to_string(stray_groups) + " group" + (stray_groups > 1 ? "s" : "") +
+                       " of fewer than " + std::to_string(smallest_part) + " points, no neighbour within " +
+                       format_number(link) + ")");
   return messages;
 }
 

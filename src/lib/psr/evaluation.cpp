@@ -125,6 +125,56 @@ std::size_t orient_normals_mst(Oriented_points& points, unsigned int k)
   return unoriented;
 }
 
+std::vector<std::vector<std::uint32_t>> separate_parts(const Oriented_points& points, unsigned int k, double reach,
+                                                       double& link)
+{
+  const std::size_t n = points.size();
+  std::vector<std::vector<std::uint32_t>> parts;
+  link = 0;
+  if(n == 0)
+    return parts;
+  const PSRI::Point_index index(positions(points));
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> near(n);
+  std::vector<double> kth(n, 0.);
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    index.knn_query(points[i].p, k + 1, near[i]); // the point itself first
+    kth[i] = near[i].empty() ? 0. : std::sqrt(near[i].back().second);
+  }
+  std::vector<double> sorted = kth;
+  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+  link = reach * sorted[n / 2];
+  // union-find, the smaller index as the root
+  std::vector<std::uint32_t> root(n);
+  for(std::size_t i = 0; i < n; ++i)
+    root[i] = static_cast<std::uint32_t>(i);
+  auto find = [&](std::uint32_t i) {
+    while(root[i] != i)
+      i = root[i] = root[root[i]];
+    return i;
+  };
+  for(std::size_t i = 0; i < n; ++i)
+    for(const auto& q : near[i])
+      if(std::sqrt(q.second) <= link)
+      {
+        const std::uint32_t a = find(static_cast<std::uint32_t>(i)), b = find(q.first);
+        if(a != b)
+          root[std::max(a, b)] = std::min(a, b);
+      }
+  std::vector<std::int64_t> part_of(n, -1);
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    const std::uint32_t r = find(static_cast<std::uint32_t>(i));
+    if(part_of[r] < 0)
+    {
+      part_of[r] = static_cast<std::int64_t>(parts.size());
+      parts.emplace_back();
+    }
+    parts[static_cast<std::size_t>(part_of[r])].push_back(static_cast<std::uint32_t>(i));
+  }
+  return parts;
+}
+
 std::size_t remove_outliers(Oriented_points& points, unsigned int k)
 {
   if(points.size() <= k)
@@ -135,7 +185,9 @@ std::size_t remove_outliers(Oriented_points& points, unsigned int k)
   for(std::size_t i = 0; i < points.size(); ++i)
     v.emplace_back(K::Point_3(points[i].p.x(), points[i].p.y(), points[i].p.z()), i);
   const auto pm = CGAL::First_of_pair_property_map<PI>();
-  const double spacing = CGAL::compute_average_spacing<CGAL::Sequential_tag>(v, 6, CGAL::parameters::point_map(pm));
+  // the mean distance to the same k neighbours as remove_outliers() measures: twice the mean distance
+  // to 6 neighbours took 5% of a clean scan (99 points of a 2,000-point torus)
+  const double spacing = CGAL::compute_average_spacing<CGAL::Sequential_tag>(v, k, CGAL::parameters::point_map(pm));
   auto first_removed = CGAL::remove_outliers<CGAL::Sequential_tag>(
       v, k, CGAL::parameters::point_map(pm).threshold_percent(5.).threshold_distance(2. * spacing));
   std::vector<std::uint8_t> keep(points.size(), 0);

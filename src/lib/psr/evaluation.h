@@ -32,8 +32,16 @@ void estimate_normals(Oriented_points& points, unsigned int k);
 /// that could not be oriented.
 std::size_t orient_normals_mst(Oriented_points& points, unsigned int k);
 
+/// The separate parts of `points`: the connected components of the graph that joins each point to
+/// those of its `k` nearest neighbours closer than `reach` times the median distance of the points to
+/// their k-th nearest neighbour (returned in `link`). Each part lists its points in increasing order; the
+/// parts come in the order of their first point.
+std::vector<std::vector<std::uint32_t>> separate_parts(const Oriented_points& points, unsigned int k, double reach,
+                                                       double& link);
+
 /// Removes outliers with CGAL::remove_outliers (the paper's preprocessing): at most 5% of the points,
-/// only those whose mean distance to their `k` nearest neighbours exceeds 2 average spacings. Keeps
+/// only those whose distance to their `k` nearest neighbours (the root of its mean square) exceeds twice
+/// its mean over the points (CGAL::compute_average_spacing() with the same `k`). Keeps
 /// the order of the others; returns the number removed.
 std::size_t remove_outliers(Oriented_points& points, unsigned int k = 24);
 
