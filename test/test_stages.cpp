@@ -972,6 +972,63 @@ TEST(SimilarSamples, BestOrientationRecoversTheTurnAndTheMirror)
     }
 }
 
+// The merge ranks its candidates by their difference from the query after registration on the fine
+// fields, compared on every other bin: a copy of the query's field, turned by 0.1 radians, shifted and
+// raised, is registered from the identity (the turn and the shift recovered, the difference down to
+// rounding), the same on every other bin as on every bin, and ranked before a look-alike (the same
+// waves, another phase) whose best registration leaves a difference a hundred times larger.
+TEST(SimilarSamples, RegistrationOnEveryOtherBinRanksACopyBeforeALookAlike)
+{
+  Super_resolved_surface surface;
+  surface.grid = sr_grid(1.0, 21);
+  const Grid_geometry& g = surface.grid;
+  const int nsr = g.size();
+  surface.heights.assign(3 * nsr, 0.f);
+  surface.bin_valid.assign(3 * nsr, 1);
+  auto f = [](double u, double v, double phase) {
+    return 0.1 * std::sin(5 * u + 2 * v + phase) * std::cos(3 * v - u) + 0.03 * u * v;
+  };
+  Oriented_match truth;
+  const double t = 0.1;
+  truth.g = {std::cos(t), -std::sin(t), std::sin(t), std::cos(t)};
+  truth.du = 0.04;
+  truth.dv = -0.03;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+    {
+      const double u = g.centre(a), v = g.centre(b);
+      double lu, lv;
+      truth.lift(u, v, lu, lv);
+      surface.heights[a * g.side + b] = static_cast<float>(f(u, v, 0.));
+      surface.heights[nsr + a * g.side + b] = static_cast<float>(f(lu, lv, 0.) - 0.2);
+      surface.heights[2 * nsr + a * g.side + b] = static_cast<float>(f(lu, lv, 1.) - 0.2);
+    }
+  double variance = 0;
+  for(int k = 0; k < nsr; ++k)
+    variance += surface.heights[k] * surface.heights[k] / nsr;
+  const float* own = surface.heights.data();
+  const std::uint8_t* own_valid = surface.bin_valid.data();
+  auto registered = [&](std::uint32_t patch, int stride, Oriented_match& m) {
+    m.patch = patch;
+    return refine_on_fine_fields(surface, own, own_valid, 0.9, 0.1, m, 0.5, 0.003, stride);
+  };
+  Oriented_match copy2, copy1, look2;
+  const double d_copy2 = registered(1, 2, copy2), d_copy1 = registered(1, 1, copy1), d_look2 = registered(2, 2, look2);
+  std::printf("copy: difference %.3g (every other bin), %.3g (every bin); look-alike %.3g; field variance %.3g; "
+              "turn %.4f, shift (%.4f, %.4f), offset %.4f\n",
+              d_copy2, d_copy1, d_look2, variance, std::atan2(copy2.g[2], copy2.g[0]), copy2.du, copy2.dv, copy2.dh);
+  EXPECT_LT(d_copy2, 1e-4 * variance);
+  EXPECT_LT(d_copy1, 1e-4 * variance);
+  EXPECT_GT(d_look2, 100. * d_copy2);
+  for(const Oriented_match* m : {&copy2, &copy1})
+  {
+    EXPECT_NEAR(std::atan2(m->g[2], m->g[0]), t, 0.003);
+    EXPECT_NEAR(m->du, truth.du, 0.003);
+    EXPECT_NEAR(m->dv, truth.dv, 0.003);
+    EXPECT_NEAR(m->dh, 0.2, 0.002);
+  }
+}
+
 namespace {
 /// The fine fields of the sinusoid scan's patches, each the kernel field of its own samples (stage 4
 /// without similar patches), and their RMS error against the analytic residue in the central half of
@@ -1056,7 +1113,7 @@ double fine_field_error(const Sinusoid_scan& s, const Super_resolved_surface& su
 
 // The goal the notes set: on a sinusoid sampled at 5 to 10 points per period, the super-resolved
 // heights with similar patches beat the same patch alone at the same grid. The patch's own kernel field
-// refitted with the samples of its two most similar patches, found in every orientation and
+// refitted with the samples of its most similar patches, found in every orientation and
 // registered, is more accurate than the kernel field of its own samples (stage 4b).
 namespace {
 struct Merge_errors
@@ -1093,7 +1150,7 @@ Merge_errors merge_errors(const Sinusoid_scan& s)
 
 // The goal the notes set: on a surface sampled at 5 to 10 points per period, the super-resolved heights
 // with similar patches beat the same patch alone at the same grid. A lattice of bumps sampled at 6
-// points per period: the kernel field of the patch's own samples refitted with the samples of its two
+// points per period: the kernel field of the patch's own samples refitted with the samples of its
 // most similar patches, found in every orientation and registered, is more accurate (stage 4b).
 TEST(SimilarSamples, MergedSamplesBeatThePatchAloneOnSparseBumps)
 {

@@ -803,10 +803,12 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
        \cgalParamDescription{after the fine fields, find each patch's similar patches again on them, in
                              every orientation (descriptors invariant under turns and mirrors, then an
                              exact comparison in 16 orientations, registered on the fine fields), and fit
-                             its fine field again on its own samples and those of its two most similar
-                             patches, over wider patches (see `patch_radius`). More accurate where the
-                             detail repeats (textured shapes of 4,000 points: 0.28 to 0.84 of the error
-                             without it at 0.01% noise, 0.61 to 0.78 at 0.1%) and 4 to 40 times slower;
+                             its fine field again on its own samples and those of its four most similar
+                             patches (registered on the fine fields before they are ranked), over wider
+                             patches (see `patch_radius`). More accurate where the detail repeats
+                             (textured shapes of 4,000 points: 0.25 to 0.86 of the error without it at
+                             0.01% noise, 0.60 to 0.77 at 0.1%) and slower (about 20 times on a 4,000-point
+                             bumpy sphere);
                              not in the paper, and not yet the default (a smooth torus at 0.1% noise is
                              3% less accurate with it)}
        \cgalParamType{Boolean}

@@ -33,9 +33,9 @@ const char* const tool_usage =
     "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
-    "  --merge-similar        refit each fine field with its two most similar patches' samples, found\n"
+    "  --merge-similar        refit each fine field with its four most similar patches' samples, found\n"
     "                         in every orientation, over wider patches (more accurate on repeated\n"
-    "                         detail, 4 to 40x slower)\n"
+    "                         detail; about 20x slower on a 4,000-point bumpy sphere)\n"
     "  --quiet                print nothing but errors\n"
     "  -h, --help             this help\n";
 

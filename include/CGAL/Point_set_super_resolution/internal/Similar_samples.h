@@ -2,7 +2,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 //
 // Stage 4b (opt-in, `Settings::merge_similar_samples`): each fine field refitted on its own samples and
-// those of its two most similar patches, found again on the fine fields in every orientation.
+// those of its four most similar patches, found again on the fine fields in every orientation.
 //
 // The first search (stage 3) compares descriptors in the frames' orientations only, which the quadric's
 // principal directions fix where the surface is curved and leave to chance where it is not: a bumpy
@@ -14,9 +14,10 @@
 //    turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the variance
 //    of the difference, its mean being a height offset); the best orientation is registered
 //    (register_descriptors(): a shift within a bin and the height offset);
-// 3. the two best, by that distance where the kernel's nugget says the noise is high, by their fine
-//    fields' difference over the patch where it is low, lend their samples, lifted into the query's
-//    coordinates, to a new kernel fit of the query's fine field (the kernel as chosen by stage 4).
+// 3. the 16 best by that distance are registered on the fine fields (refine_on_fine_fields(): a turn
+//    and a shift, the height offset free) and ranked by the difference left; the four best lend their
+//    samples, lifted into the query's coordinates, to a new kernel fit of the query's fine field (the
+//    kernel as chosen by stage 4).
 // Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
 // the samples do not (multi-frame super-resolution's shift-and-add, on the samples).
 
@@ -205,15 +206,17 @@ inline bool best_orientation(const std::vector<float>& values, const std::vector
 /// The mean squared difference, over the bins of `own` (fine field of patch `i` of `surface`, valid in
 /// `own_valid`) within `radius` of the centre, between it and the similar patch's fine field lifted by
 /// `m`; with `free_offset`, the height offset `m.dh` is set to the mean difference first (and the
-/// variance returned). Infinite where fewer than a quarter of those bins overlap.
+/// variance returned). Infinite where fewer than a quarter of those bins overlap. With `stride` > 1,
+/// only every `stride`-th bin in each direction is compared.
 inline double lifted_field_difference(const Super_resolved_surface& surface, const float* own,
-                                      const std::uint8_t* own_valid, double radius, bool free_offset, Oriented_match& m)
+                                      const std::uint8_t* own_valid, double radius, bool free_offset, Oriented_match& m,
+                                      int stride = 1)
 {
   const Grid_geometry& g = surface.grid;
   double sum = 0, sum2 = 0;
   std::size_t count = 0, inside = 0;
-  for(int a = 0; a < g.side; ++a)
-    for(int b = 0; b < g.side; ++b)
+  for(int a = 0; a < g.side; a += stride)
+    for(int b = 0; b < g.side; b += stride)
     {
       const double u = g.centre(a), v = g.centre(b);
       if(!own_valid[a * g.side + b] || u * u + v * v > radius * radius)
@@ -241,9 +244,12 @@ inline double lifted_field_difference(const Super_resolved_surface& surface, con
 
 /// Refines the registration of `m` on the fine fields: a turn within the orientations' step (pi / 8)
 /// and a shift within half a low-resolution bin `step`, by a pattern search on
-/// lifted_field_difference() (the height offset free). Returns the refined difference.
+/// lifted_field_difference() (the height offset free, every `stride`-th bin), its steps halved from
+/// `first_scale` to `last_scale` of those ranges (a search stopped at a scale goes on from the next).
+/// Returns the refined difference.
 inline double refine_on_fine_fields(const Super_resolved_surface& surface, const float* own,
-                                    const std::uint8_t* own_valid, double radius, double step, Oriented_match& m)
+                                    const std::uint8_t* own_valid, double radius, double step, Oriented_match& m,
+                                    double first_scale = 0.5, double last_scale = 0.003, int stride = 1)
 {
   const std::array<double, 4> g0 = m.g;
   auto turned = [&](double delta) {
@@ -258,11 +264,11 @@ inline double refine_on_fine_fields(const Super_resolved_surface& surface, const
     t.g = turned(q[0]);
     t.du = q[1];
     t.dv = q[2];
-    const double e = lifted_field_difference(surface, own, own_valid, radius, true, t);
+    const double e = lifted_field_difference(surface, own, own_valid, radius, true, t, stride);
     return std::make_pair(e, t.dh);
   };
   std::pair<double, double> best = cost(p);
-  for(double scale = 0.5; scale > 0.003; scale *= 0.5)
+  for(double scale = first_scale; scale > last_scale; scale *= 0.5)
   {
     const double steps[3] = {scale * CGAL_PI / 8., scale * step, scale * step};
     for(int pass = 0; pass < 4; ++pass)
@@ -331,8 +337,10 @@ inline double merge_patch_radius(double spacing, double median_curvature)
 struct Similar_samples_parameters
 {
   std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
-  std::size_t kept = 16;        ///< best by the exact comparison, ranked again for the merge
-  std::size_t merged = 2;       ///< similar patches whose samples are merged
+  std::size_t kept = 16;        ///< best by the exact comparison, registered on the fine fields and ranked again
+  std::size_t merged = 4;       ///< similar patches whose samples are merged, the best ranked
+  int ranking_stride = 2;       ///< the registration that ranks them compares every `ranking_stride`-th bin
+  double polish_scale = 0.125;  ///< the merged ones' registration, polished on every bin from this scale
   /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
   /// the variance of the difference of its fine field from the query's after registration, `sigma^2`
   /// the noise the kernel's nugget stands for in the query's heights (0: every one weighs 1)
@@ -408,7 +416,6 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
   Tree tree(entries.begin(), entries.end());
   tree.build();
 
-  const bool rank_by_field = kp.nugget < 0.01;
   std::vector<float> merged_heights = surface.heights;
   std::vector<std::uint8_t> merged(n, 0);
   std::vector<std::size_t> added(n, 0);
@@ -467,7 +474,14 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       std::sort(w.found.begin(), w.found.end(), by_distance);
     const float* own = surface.heights.data() + i * nsr;
     const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
-    std::vector<double> rank(w.found.size());
+    // Every kept candidate registered on the fine fields and ranked by the difference left: the ranking
+    // by the low-resolution comparison misses the copies of a detail among look-alikes (a bumpy sphere at
+    // 0.1% noise: the two twins merged were look-alikes, a median 3.8 spacings from any of the 47
+    // copies, doc/results.md, session 21); registered first, the four best make the merge 8% more
+    // accurate there, 11% at 0.01% (session 22). The ranking registers on every other bin (it needs the
+    // order, not the last digit: the run a fifth faster for 0.7% of the accuracy), the merged ones are polished on
+    // every bin. A candidate whose field overlaps under a quarter of the query's disc is not ranked.
+    std::vector<double> difference(w.found.size(), std::numeric_limits<double>::infinity());
     for(std::size_t k = 0; k < w.found.size(); ++k)
     {
       Oriented_match& m = w.found[k];
@@ -478,14 +492,15 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       m.du = r.du;
       m.dv = r.dv;
       m.dh = r.dh;
-      rank[k] = m.distance;
-      if(rank_by_field)
-        rank[k] = lifted_field_difference(surface, own, own_valid, half, false, m);
+      if(std::isfinite(lifted_field_difference(surface, own, own_valid, half, false, m)))
+        difference[k] =
+            refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m, 0.5, 0.003, sp.ranking_stride);
     }
     std::vector<std::size_t> order(w.found.size());
     for(std::size_t k = 0; k < order.size(); ++k)
       order[k] = k;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return rank[x] < rank[y]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t x, std::size_t y) { return difference[x] < difference[y]; });
 
     // 3. the kernel fit of the own samples and the lifted samples of the best
     w.samples.clear();
@@ -511,11 +526,11 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
     std::size_t used = 0;
     for(std::size_t k = 0; k < order.size() && used < sp.merged; ++k)
     {
-      if(!std::isfinite(rank[order[k]]))
-        continue;
+      if(!std::isfinite(difference[order[k]]))
+        break; // the others are not ranked either
       Oriented_match& m = w.found[order[k]];
-      const double difference = refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m);
-      if(!std::isfinite(difference))
+      const double d = refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m, sp.polish_scale);
+      if(!std::isfinite(d))
         continue;
       ++used;
       // A similar patch is only as good as its registration: on a bumpy sphere at 0.01% noise the lifted
@@ -524,7 +539,7 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       // session 20). Weighing them by it, rather than keeping or refusing them, keeps the ones that
       // fill the query's sampling gaps, still better there than its own field.
       const float weight = sp.difference_scale > 0 && noise > 0
-                               ? static_cast<float>(1. / (1. + difference / (sp.difference_scale * noise)))
+                               ? static_cast<float>(1. / (1. + d / (sp.difference_scale * noise)))
                                : 1.f;
       for(std::size_t s = patches.sample_offset[m.patch]; s < patches.sample_offset[m.patch + 1]; ++s)
       {
