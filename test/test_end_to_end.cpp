@@ -89,17 +89,21 @@ TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
 // are not aligned with the query's detail, and the kernel heights do not use them. With stage 4b (the
 // `merge_similar_samples` option: the similar patches found again on the fine fields in every
 // orientation, registered on them, and their samples merged into the kernel fit) the similar patches
-// beat the patch alone on equal terms (measured at 4,000 points, 0.01% noise: 0.000521 against
-// 0.000723 for the default run; doc/results.md, session 16).
+// beat the patch alone on equal terms (4,000 points, 0.01% noise: 0.000443 against 0.000717 at session
+// 22's merge of four twins registered before they are ranked; at 6,000 points the test took over its 300 s
+// in CI).
 TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
 {
   psr::Qsr_options merged;
   merged.merge_similar_samples = true;
-  const Outcome m = evaluate("knurled-torus", 6000, 4., merged);
+  const Outcome m = evaluate("knurled-torus", 4000, 4., merged);
   psr::Qsr_options alone;
   alone.max_similar = 0;
   alone.sr_bins = 13; // the grid the default run chooses on this shape
-  const Outcome a = evaluate("knurled-torus", 6000, 4., alone);
+  const Outcome a = evaluate("knurled-torus", 4000, 4., alone);
+  std::printf("knurled torus, 4,000 points: merged %.6f / %.6f, patch alone at 13 bins %.6f / %.6f (accuracy / "
+              "coverage)\n",
+              m.qsr.accuracy, m.qsr.coverage, a.qsr.accuracy, a.qsr.coverage);
   EXPECT_LT(m.qsr.accuracy, 0.85 * a.qsr.accuracy);
   EXPECT_LT(m.qsr.coverage, 1.03 * a.qsr.coverage); // covers as well: the refit changes the heights only
 }
