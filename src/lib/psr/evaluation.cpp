@@ -134,16 +134,16 @@ std::vector<std::vector<std::uint32_t>> separate_parts(const Oriented_points& po
   if(n == 0)
     return parts;
   const PSRI::Point_index index(positions(points));
-  std::vector<std::vector<std::pair<std::uint32_t, double>>> near(n);
+  // two passes over the neighbours (the median, then the links) rather than all of them kept
+  std::vector<std::pair<std::uint32_t, double>> near;
   std::vector<double> kth(n, 0.);
   for(std::size_t i = 0; i < n; ++i)
   {
-    index.knn_query(points[i].p, k + 1, near[i]); // the point itself first
-    kth[i] = near[i].empty() ? 0. : std::sqrt(near[i].back().second);
+    index.knn_query(points[i].p, k + 1, near); // the point itself first
+    kth[i] = near.empty() ? 0. : std::sqrt(near.back().second);
   }
-  std::vector<double> sorted = kth;
-  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-  link = reach * sorted[n / 2];
+  std::nth_element(kth.begin(), kth.begin() + n / 2, kth.end());
+  link = reach * kth[n / 2];
   // union-find, the smaller index as the root
   std::vector<std::uint32_t> root(n);
   for(std::size_t i = 0; i < n; ++i)
@@ -154,13 +154,16 @@ std::vector<std::vector<std::uint32_t>> separate_parts(const Oriented_points& po
     return i;
   };
   for(std::size_t i = 0; i < n; ++i)
-    for(const auto& q : near[i])
+  {
+    index.knn_query(points[i].p, k + 1, near);
+    for(const auto& q : near)
       if(std::sqrt(q.second) <= link)
       {
         const std::uint32_t a = find(static_cast<std::uint32_t>(i)), b = find(q.first);
         if(a != b)
           root[std::max(a, b)] = std::min(a, b);
       }
+  }
   std::vector<std::int64_t> part_of(n, -1);
   for(std::size_t i = 0; i < n; ++i)
   {
