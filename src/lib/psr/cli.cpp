@@ -219,24 +219,19 @@ std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, c
       estimate_normals(part, k);
     unoriented += orient_normals_mst(part, k);
   };
-  if(parts.size() == 1)
-    estimate_and_orient(pts);
-  else
+  Oriented_points all;
+  for(const std::vector<std::uint32_t>& part : parts)
   {
-    Oriented_points all;
-    for(const std::vector<std::uint32_t>& part : parts)
-    {
-      if(part.size() < smallest_part)
-        continue;
-      Oriented_points p;
-      p.reserve(part.size());
-      for(std::uint32_t i : part)
-        p.push_back(pts[i]);
-      estimate_and_orient(p);
-      all.insert(all.end(), p.begin(), p.end());
-    }
-    pts.swap(all);
+    if(part.size() < smallest_part)
+      continue;
+    Oriented_points p;
+    p.reserve(part.size());
+    for(std::uint32_t i : part)
+      p.push_back(pts[i]);
+    estimate_and_orient(p);
+    all.insert(all.end(), p.begin(), p.end());
   }
+  pts.swap(all);
   std::string what = in.has_normals
                          ? "warning: the normals are not consistently oriented (" +
                                std::to_string(std::lround(100 * conflicts)) +
