@@ -1200,6 +1200,31 @@ TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
   EXPECT_LT(weighed, 0.9 * alike);
 }
 
+// The twins of the first pass are found and registered on the fields of the own samples, whose errors
+// the registration inherits; a second pass, run on the merged fields, finds and registers them better
+// (merge_similar_samples() runs two: here one pass over every patch, then one more over the measured
+// ones, on the first's fields).
+TEST(SimilarSamples, MergedAgainOnTheMergedFieldsIsMoreAccurate)
+{
+  const auto s = bump_scan(2500, 0.25, 0.04, 5, 0.002, 11);
+  auto o = own_fields(*s, 13);
+  const double alone = fine_field_error(*s, o->surface);
+  Similar_samples_parameters sp;
+  sp.passes = 1;
+  Progress progress(nullptr);
+  merge_similar_samples(s->patches, o->surface, o->kp, true, sp, 2, progress);
+  const double one = fine_field_error(*s, o->surface);
+  std::vector<std::uint8_t> refit(s->patches.size(), 0);
+  for(std::size_t i = 0; i < refit.size(); ++i)
+    refit[i] = is_measured(*s, o->surface, i);
+  sp.refit = &refit;
+  merge_similar_samples(s->patches, o->surface, o->kp, true, sp, 2, progress);
+  const double two = fine_field_error(*s, o->surface);
+  std::printf("alone %.6f, one pass %.6f, two %.6f\n", alone, one, two);
+  EXPECT_LT(one, alone);
+  EXPECT_LT(two, 0.95 * one);
+}
+
 // Where the patch alone is already exact (a sinusoid, which the kernel's waves represent), the merge
 // keeps it within a small fraction of the detail's amplitude.
 TEST(SimilarSamples, MergedSamplesKeepAnExactSinusoid)

@@ -805,10 +805,11 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                              exact comparison in 16 orientations, registered on the fine fields), and fit
                              its fine field again on its own samples and those of its four most similar
                              patches (registered on the fine fields before they are ranked), over wider
-                             patches (see `patch_radius`). More accurate where the detail repeats
-                             (textured shapes of 4,000 points: 0.25 to 0.86 of the error without it at
-                             0.01% noise, 0.60 to 0.77 at 0.1%) and slower (about 20 times on a 4,000-point
-                             bumpy sphere);
+                             patches (see `patch_radius`); all of it twice, the second time on the
+                             merged fields. More accurate where the detail repeats (textured shapes of
+                             4,000 points: 0.25 to 0.86 of the error without it at 0.01% noise, 0.60 to
+                             0.77 at 0.1%; the bumpy sphere 0.22 and 0.56) and slower (about 20 times on
+                             a 4,000-point bumpy sphere);
                              not in the paper, and not yet the default (a smooth torus at 0.1% noise is
                              3% less accurate with it)}
        \cgalParamType{Boolean}

@@ -17,7 +17,9 @@
 // 3. the 16 best by that distance are registered on the fine fields (refine_on_fine_fields(): a turn
 //    and a shift, the height offset free) and ranked by the difference left; the four best lend their
 //    samples, lifted into the query's coordinates, to a new kernel fit of the query's fine field (the
-//    kernel as chosen by stage 4).
+//    kernel as chosen by stage 4, without its waves).
+// All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
+// first one merged.
 // Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
 // the samples do not (multi-frame super-resolution's shift-and-add, on the samples).
 
@@ -341,6 +343,7 @@ struct Similar_samples_parameters
   std::size_t merged = 4;       ///< similar patches whose samples are merged, the best ranked
   int ranking_stride = 2;       ///< the registration that ranks them compares every `ranking_stride`-th bin
   double polish_scale = 0.125;  ///< the merged ones' registration, polished on every bin from this scale
+  int passes = 2;               ///< each pass after the first searches and registers on the last one's fields
   /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
   /// the variance of the difference of its fine field from the query's after registration, `sigma^2`
   /// the noise the kernel's nugget stands for in the query's heights (0: every one weighs 1)
@@ -356,12 +359,12 @@ struct Similar_samples_summary
   double mean_similar_samples = 0; ///< lifted samples added per merged patch
 };
 
-/// Stage 4b: refits the fine fields of `surface` on their own samples and those of their most similar
-/// patches, found in every orientation (see the file's comment). `kp` is the kernel stage 4 used.
-inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, Super_resolved_surface& surface,
-                                                     const Kernel_parameters& kp, bool robust,
-                                                     const Similar_samples_parameters& sp, int threads,
-                                                     Progress& progress)
+/// One pass of stage 4b: refits the fine fields of `surface` on their own samples and those of their
+/// most similar patches, found in every orientation on the fields as they are (see the file's comment),
+/// by kernel regression with `kp`.
+inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolved_surface& surface,
+                                          const Kernel_parameters& kp, bool robust,
+                                          const Similar_samples_parameters& sp, int threads, Progress& progress)
 {
   Similar_samples_summary summary;
   const std::size_t n = patches.size();
@@ -577,6 +580,34 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
       total += double(added[i]);
     }
   summary.mean_similar_samples = summary.patches_merged ? total / double(summary.patches_merged) : 0.;
+  return summary;
+}
+
+/// Stage 4b: `sp.passes` passes of merge_pass(). `kp` is the kernel stage 4 used; the merge's fits leave
+/// out its waves, and reweigh their samples (`robust`) in the last pass only. The first pass's twins are
+/// found and registered on the fine fields of the own samples, whose errors the registration inherits
+/// (registered samples are as accurate as the field they are registered onto, doc/algorithm.md); the
+/// second searches and registers again on the merged fields: on a bumpy sphere of 4,000 points 10%
+/// more accurate at 0.01% noise and 14% at 0.1%, a knurled torus 16% at 0.01% (doc/results.md, session
+/// 23). With four twins' samples the waves' prior and the reweighting change the merged fields by under
+/// 3% and take two thirds of the time: the two passes cost about what one pass with them did.
+inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, Super_resolved_surface& surface,
+                                                     const Kernel_parameters& kp, bool robust,
+                                                     const Similar_samples_parameters& sp, int threads,
+                                                     Progress& progress)
+{
+  Kernel_parameters lean = kp;
+  lean.waves = false;
+  const int passes = std::max(1, sp.passes);
+  const double start = progress.stage_start(), width = progress.stage_width();
+  Similar_samples_summary summary;
+  for(int pass = 0; pass < passes; ++pass)
+  {
+    progress.begin_stage(start + width * pass / passes, width / passes);
+    summary = merge_pass(patches, surface, lean, robust && pass + 1 == passes, sp, threads, progress);
+    if(progress.cancelled())
+      break;
+  }
   return summary;
 }
 
