@@ -188,7 +188,9 @@ TEST(EndToEnd, SimilarPatchesThatDoNotHelpAreNotUsed)
   {
     const Outcome o = evaluate("smooth-torus", 4000, 4., {}, noise);
     const Outcome p = evaluate("smooth-torus", 4000, 4., prior, noise);
-    EXPECT_LT(o.qsr.accuracy, (noise > 0.0005 ? 0.9 : 1.05) * p.qsr.accuracy) << "noise " << noise;
+    // at 0.1% noise 0.904 of the prior's error since the projection averages 16 patches (under 0.9 with
+    // 8, which left the prior's errors less averaged; doc/results.md, session 24)
+    EXPECT_LT(o.qsr.accuracy, (noise > 0.0005 ? 0.95 : 1.05) * p.qsr.accuracy) << "noise " << noise;
     EXPECT_LT(o.qsr.coverage, 1.01 * p.qsr.coverage) << "noise " << noise;
   }
   const Outcome t = evaluate("knurled-torus", 5000, 4.);

@@ -1066,7 +1066,7 @@ std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side)
   surface.patches = &s.patches;
   surface.centres = s.index.get();
   surface.grid = sr_grid(s.pp.radius, sr_side);
-  surface.sigma = 0.5 * s.patches.lr_grid.bin_width;
+  surface.sigma = proximity_scale(s.patches.lr_grid.bin_width);
   const std::size_t n = s.patches.size();
   const int nsr = surface.grid.size();
   surface.heights.assign(n * nsr, 0.f);
@@ -1849,7 +1849,7 @@ TEST(Projection, ProjectsOntoASphere)
   s.patches = &patches;
   s.centres = &index;
   s.grid = sr_grid(pp.radius, 6); // a grid that the patch's own points support
-  s.sigma = 0.5 * patches.lr_grid.bin_width;
+  s.sigma = proximity_scale(patches.lr_grid.bin_width);
   s.heights.assign(c.p.size() * s.grid.size(), 0.f);
   s.bin_valid.assign(c.p.size() * s.grid.size(), 0);
   s.patch_valid = patches.patch_valid;
@@ -1886,6 +1886,71 @@ TEST(Projection, ProjectsOntoASphere)
   EXPECT_GT(projected, 490);
   EXPECT_LT(worst, 2e-3 * R);
   EXPECT_LT(worst_normal, 0.01);
+}
+
+TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
+{
+  // Each patch's fine field of a sphere carries an error of its own (an offset and a bin-by-bin part,
+  // as a fit of its own noisy samples does): the projection with proximity_scale() and 16 patches
+  // averages them, the half bin and 8 patches of before left the nearest patch to decide alone.
+  const double R = 1.;
+  const Cloud c = sphere(R, 6000, 12);
+  Point_index index(c.p);
+  Patch_parameters pp;
+  pp.radius = 0.12;
+  pp.lr_side = 5;
+  Patch_set patches;
+  Progress progress(nullptr);
+  build_patch_set(c.p, c.n, index, pp, 1, progress, patches);
+  Super_resolved_surface s;
+  s.patches = &patches;
+  s.centres = &index;
+  s.grid = sr_grid(pp.radius, 6);
+  s.heights.assign(c.p.size() * s.grid.size(), 0.f);
+  s.bin_valid.assign(c.p.size() * s.grid.size(), 0);
+  s.patch_valid = patches.patch_valid;
+  std::vector<Weighted_sample> scratch;
+  Height_field_workspace ws;
+  const std::vector<const Patch_set*> sets{&patches};
+  std::mt19937 noise(5);
+  std::normal_distribution<double> E(0, 0.002 * R);
+  for(std::size_t i = 0; i < c.p.size(); ++i)
+  {
+    if(!patches.patch_valid[i])
+      continue;
+    Height_field f;
+    std::vector<Match> none;
+    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, s.grid, true, 0, 0, f, scratch, ws);
+    const double offset = E(noise);
+    for(int b = 0; b < s.grid.size(); ++b)
+      s.heights[i * s.grid.size() + b] = static_cast<float>(f.height[b] + offset + E(noise));
+    std::copy(f.valid.begin(), f.valid.end(), s.bin_valid.begin() + i * s.grid.size());
+  }
+  auto rms = [&](double sigma, unsigned int k) {
+    s.sigma = sigma;
+    s.k = k;
+    std::mt19937 rng(13);
+    std::normal_distribution<double> G(0, 1);
+    Super_resolved_surface::Workspace pw;
+    double e = 0;
+    int projected = 0;
+    for(int q = 0; q < 500; ++q)
+    {
+      Vec3 d(G(rng), G(rng), G(rng));
+      d.normalize();
+      Vec3 p, n;
+      if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw))
+        continue;
+      ++projected;
+      e += (p.norm() - R) * (p.norm() - R);
+    }
+    EXPECT_GT(projected, 490);
+    return std::sqrt(e / std::max(projected, 1));
+  };
+  const double before = rms(0.5 * patches.lr_grid.bin_width, 8);
+  const double now = rms(proximity_scale(patches.lr_grid.bin_width), 16);
+  std::printf("projection error, half a bin and 8 patches: %g; proximity_scale() and 16: %g\n", before, now);
+  EXPECT_LT(now, 0.7 * before);
 }
 
 // ---------------------------------------------------------------------------------------------------

@@ -411,7 +411,7 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   surface.patches = &patches;
   surface.centres = &index;
   surface.grid = sr_grid(s.patch_radius, s.sr_side);
-  surface.sigma = 0.5 * patches.lr_grid.bin_width;
+  surface.sigma = proximity_scale(patches.lr_grid.bin_width);
   const int nsr = surface.grid.size();
   surface.heights.assign(n * nsr, 0.f);
   surface.bin_valid.assign(n * nsr, 0);

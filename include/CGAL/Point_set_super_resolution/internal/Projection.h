@@ -4,10 +4,10 @@
 // Stage 5: the super-resolved surface and the projection onto it (paper section 6.2).
 //
 // proj(q) combines the projections of q onto the super-resolved patches of the input points nearest
-// to q, with weights w_prox = exp(-|p - q|^2 / (2 sigma^2)), robustly: the minimiser of
-// sum w_prox |proj(q, P_p) - q~| by iteratively reweighted least squares. Candidates are a jittered grid
-// over each input point's restricted Voronoi cell, so they are as dense everywhere, and their number
-// (and memory) is linear in the output.
+// to q, with weights w_prox = exp(-|p - q|^2 / (2 sigma^2)) (sigma from proximity_scale()), robustly:
+// the minimiser of sum w_prox |proj(q, P_p) - q~| by iteratively reweighted least squares. Candidates
+// are a jittered grid over each input point's restricted Voronoi cell, so they are as dense everywhere,
+// and their number (and memory) is linear in the output.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
@@ -25,6 +25,19 @@ namespace CGAL {
 namespace Point_set_super_resolution {
 namespace internal {
 
+/// The scale `sigma` of the projection's proximity weights, from the width of a low-resolution bin:
+/// one and a half bins. The paper's "comparable to d_sr" and our half bin (until session 24) let the
+/// nearest patch decide alone; the fine fields of neighbouring patches err independently (each its own
+/// samples' fit, its own twins), and at three times the width, with the 16 nearest patches instead of 8,
+/// their average is 23% more accurate on a bumpy sphere and 35% on a knurled torus at 0.01% noise, 8%
+/// and 11% at 0.1%, 7% on the untextured torus, the detail kept (4,000 points; wider than that, or 24
+/// patches, changed under 2%; doc/results.md, session 24). Fields accurate near their centres only lose
+/// (the ablation without similar patches, whose fine grid is coarser: 12 to 77% at 0.01% noise).
+inline double proximity_scale(double lr_bin_width)
+{
+  return 1.5 * lr_bin_width;
+}
+
 /// Super-resolved patches of one scan: patch i has frame `patches->frames[i]` and fine heights
 /// `heights[i * grid.size() ...]`.
 struct Super_resolved_surface
@@ -35,8 +48,8 @@ struct Super_resolved_surface
   std::vector<float> heights;
   std::vector<std::uint8_t> bin_valid;
   std::vector<std::uint8_t> patch_valid;
-  double sigma = 0;   ///< scale of the proximity weights
-  unsigned int k = 8; ///< patches combined per projection
+  double sigma = 0;    ///< scale of the proximity weights (proximity_scale())
+  unsigned int k = 16; ///< patches combined per projection (8 until session 24)
 
   /// Projection of the world point q onto patch i; false if q is not over its valid bins.
   bool project_on_patch(std::size_t i, const Vec3& q, Vec3& p, Vec3* normal) const
