@@ -1834,38 +1834,61 @@ TEST(Projection, CellCandidatesAreEvenOverAnIrregularScanAndStopAtItsBorder)
   EXPECT_GT(strip, 0.7 * strip_expected); // measured 0.79: the sites' hull leaves the rest
 }
 
-TEST(Projection, ProjectsOntoASphere)
+namespace {
+/// A sphere of radius `R` (6,000 points), its patches and their fine fields from their own points, each
+/// field with an error of its own when `error` > 0 (an offset and a bin-by-bin part, both of that sigma).
+struct Sphere_surface
 {
-  const double R = 1.;
-  const Cloud c = sphere(R, 6000, 12);
-  Point_index index(c.p);
+  Cloud c;
+  std::unique_ptr<Point_index> index;
+  Patch_set patches;
+  Super_resolved_surface s;
+};
+std::unique_ptr<Sphere_surface> sphere_surface(double R, double error)
+{
+  auto o = std::make_unique<Sphere_surface>();
+  o->c = sphere(R, 6000, 12);
+  o->index = std::make_unique<Point_index>(o->c.p);
   Patch_parameters pp;
   pp.radius = 0.12;
   pp.lr_side = 5;
-  Patch_set patches;
   Progress progress(nullptr);
-  build_patch_set(c.p, c.n, index, pp, 1, progress, patches);
-  Super_resolved_surface s;
-  s.patches = &patches;
-  s.centres = &index;
+  build_patch_set(o->c.p, o->c.n, *o->index, pp, 1, progress, o->patches);
+  Super_resolved_surface& s = o->s;
+  s.patches = &o->patches;
+  s.centres = o->index.get();
   s.grid = sr_grid(pp.radius, 6); // a grid that the patch's own points support
-  s.sigma = proximity_scale(patches.lr_grid.bin_width);
-  s.heights.assign(c.p.size() * s.grid.size(), 0.f);
-  s.bin_valid.assign(c.p.size() * s.grid.size(), 0);
-  s.patch_valid = patches.patch_valid;
+  s.sigma = proximity_scale(o->patches.lr_grid.bin_width);
+  const std::size_t n = o->c.p.size();
+  s.heights.assign(n * s.grid.size(), 0.f);
+  s.bin_valid.assign(n * s.grid.size(), 0);
+  s.patch_valid = o->patches.patch_valid;
   std::vector<Weighted_sample> scratch;
   Height_field_workspace ws;
-  const std::vector<const Patch_set*> sets{&patches};
-  for(std::size_t i = 0; i < c.p.size(); ++i)
+  const std::vector<const Patch_set*> sets{&o->patches};
+  std::mt19937 noise(5);
+  std::normal_distribution<double> E(0, 1);
+  for(std::size_t i = 0; i < n; ++i)
   {
-    if(!patches.patch_valid[i])
+    if(!o->patches.patch_valid[i])
       continue;
     Height_field f;
     std::vector<Match> none;
     synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, s.grid, true, 0, 0, f, scratch, ws);
-    std::copy(f.height.begin(), f.height.end(), s.heights.begin() + i * s.grid.size());
+    const double offset = error * E(noise);
+    for(int b = 0; b < s.grid.size(); ++b)
+      s.heights[i * s.grid.size() + b] = static_cast<float>(f.height[b] + (error > 0 ? offset + error * E(noise) : 0.));
     std::copy(f.valid.begin(), f.valid.end(), s.bin_valid.begin() + i * s.grid.size());
   }
+  return o;
+}
+} // namespace
+
+TEST(Projection, ProjectsOntoASphere)
+{
+  const double R = 1.;
+  const auto sphere_fields = sphere_surface(R, 0);
+  const Super_resolved_surface& s = sphere_fields->s;
   std::mt19937 rng(13);
   std::normal_distribution<double> G(0, 1);
   Super_resolved_surface::Workspace pw;
@@ -1894,38 +1917,9 @@ TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
   // as a fit of its own noisy samples does): the projection with proximity_scale() and 16 patches
   // averages them, the half bin and 8 patches of before left the nearest patch to decide alone.
   const double R = 1.;
-  const Cloud c = sphere(R, 6000, 12);
-  Point_index index(c.p);
-  Patch_parameters pp;
-  pp.radius = 0.12;
-  pp.lr_side = 5;
-  Patch_set patches;
-  Progress progress(nullptr);
-  build_patch_set(c.p, c.n, index, pp, 1, progress, patches);
-  Super_resolved_surface s;
-  s.patches = &patches;
-  s.centres = &index;
-  s.grid = sr_grid(pp.radius, 6);
-  s.heights.assign(c.p.size() * s.grid.size(), 0.f);
-  s.bin_valid.assign(c.p.size() * s.grid.size(), 0);
-  s.patch_valid = patches.patch_valid;
-  std::vector<Weighted_sample> scratch;
-  Height_field_workspace ws;
-  const std::vector<const Patch_set*> sets{&patches};
-  std::mt19937 noise(5);
-  std::normal_distribution<double> E(0, 0.002 * R);
-  for(std::size_t i = 0; i < c.p.size(); ++i)
-  {
-    if(!patches.patch_valid[i])
-      continue;
-    Height_field f;
-    std::vector<Match> none;
-    synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, s.grid, true, 0, 0, f, scratch, ws);
-    const double offset = E(noise);
-    for(int b = 0; b < s.grid.size(); ++b)
-      s.heights[i * s.grid.size() + b] = static_cast<float>(f.height[b] + offset + E(noise));
-    std::copy(f.valid.begin(), f.valid.end(), s.bin_valid.begin() + i * s.grid.size());
-  }
+  const auto sphere_fields = sphere_surface(R, 0.002 * R);
+  Super_resolved_surface& s = sphere_fields->s;
+  const Patch_set& patches = sphere_fields->patches;
   auto rms = [&](double sigma, unsigned int k) {
     s.sigma = sigma;
     s.k = k;
