@@ -1877,7 +1877,7 @@ std::unique_ptr<Sphere_surface> sphere_surface(double R, double error)
     synthesize_patch(sets, 0, static_cast<std::uint32_t>(i), none, {}, s.grid, true, 0, 0, f, scratch, ws);
     const double offset = error * E(noise);
     for(int b = 0; b < s.grid.size(); ++b)
-      s.heights[i * s.grid.size() + b] = static_cast<float>(f.height[b] + (error > 0 ? offset + error * E(noise) : 0.));
+      s.heights[i * s.grid.size() + b] = static_cast<float>(f.height[b] + offset + error * E(noise));
     std::copy(f.valid.begin(), f.valid.end(), s.bin_valid.begin() + i * s.grid.size());
   }
   return o;
