@@ -851,16 +851,57 @@ TEST(PatchSynthesis, SuperResolvedHeightsBeatTheLowResolutionOnes)
 // ---------------------------------------------------------------------------------------------------
 // Stage 4b: the similar patches' samples merged into the fine fields
 
-// The merge's patch radius: 5 spacings where the surface is flat enough, half its radius of curvature
+// The merge's patch radius: 6 spacings where the surface is flat enough, half its radius of curvature
 // where that is less, never under the 3 spacings of the default run.
-TEST(SimilarSamples, MergePatchRadiusIsFiveSpacingsWhereTheCurvatureAllows)
+TEST(SimilarSamples, MergePatchRadiusIsSixSpacingsWhereTheCurvatureAllows)
 {
   const double spacing = 0.034;
-  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 0.), 5 * spacing);       // a plane
-  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.6), 5 * spacing); // a sphere of radius 0.6
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 0.), 6 * spacing);       // a plane
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.6), 6 * spacing); // a sphere of radius 0.6
   EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.32), 0.16);       // between
   EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.2), 3 * spacing); // a tube of radius 0.2
   EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, 1. / 0.01), 3 * spacing);
+}
+
+// The patches the merge refits (spread_patches()): every valid patch within the radius of a taken one,
+// taken ones at least the radius apart, invalid ones never taken; on a jittered grid of unit spacing, at
+// 1.5 spacings, about a quarter of the patches.
+TEST(SimilarSamples, SpreadPatchesCoverTheSurfaceAtTheirSpacing)
+{
+  std::vector<Vec3> centres;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  for(int a = 0; a < 40; ++a)
+    for(int b = 0; b < 40; ++b)
+      centres.push_back(Vec3(a + jitter(rng), b + jitter(rng), 0.1 * jitter(rng)));
+  const Point_index index(centres);
+  std::vector<std::uint8_t> valid(centres.size(), 1);
+  for(std::size_t i = 0; i < centres.size(); i += 7)
+    valid[i] = 0;
+  const double radius = 1.5;
+  const std::vector<std::uint8_t> taken = spread_patches(centres, index, valid, radius);
+  std::size_t count = 0;
+  for(std::size_t i = 0; i < centres.size(); ++i)
+  {
+    count += taken[i];
+    if(!valid[i])
+    {
+      EXPECT_FALSE(taken[i]) << i;
+      continue;
+    }
+    double nearest = std::numeric_limits<double>::infinity();
+    for(std::size_t j = 0; j < centres.size(); ++j)
+      if(taken[j])
+      {
+        const double d = (centres[j] - centres[i]).norm();
+        if(taken[i] && j != i)
+          EXPECT_GE(d, radius) << i << " " << j;
+        nearest = std::min(nearest, d);
+      }
+    EXPECT_LE(nearest, radius) << i;
+  }
+  EXPECT_GT(count, centres.size() / 6);
+  EXPECT_LT(count, centres.size() / 3);
 }
 
 // invariant_descriptor() does not see a turn or a mirror of the field, and sees a different field

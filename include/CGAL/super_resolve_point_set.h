@@ -456,10 +456,21 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     stage_done("super-resolved patches");
     // stage 4b: the similar patches found again on the fine fields, in every orientation, lend their samples
     progress.begin_stage(0.6, 0.15);
+    // two fifths of the patches, spread over the surface, refitted within 5 spacings of their centres; the
+    // projection combines those, as many of them as it did of all the patches
+    const std::vector<std::uint8_t> refit =
+        spread_patches(points, index, surface.patch_valid, merge_patch_spacing * spacing);
+    Similar_samples_parameters merge_parameters;
+    merge_parameters.refit = &refit;
+    merge_parameters.fit_radius = merge_fit_spacings * spacing;
     const Similar_samples_summary summary =
-        merge_similar_samples(patches, surface, s.kernel, s.robust, Similar_samples_parameters(), threads, progress);
+        merge_similar_samples(patches, surface, s.kernel, s.robust, merge_parameters, threads, progress);
     if(progress.cancelled())
       return false;
+    const std::size_t combined = static_cast<std::size_t>(std::count(refit.begin(), refit.end(), std::uint8_t(1)));
+    surface.combined = refit;
+    surface.k = static_cast<unsigned int>(std::min<double>(
+        double(n), std::lround(double(surface.k) * double(n) / double(std::max<std::size_t>(1, combined)))));
     report.number_of_patches_with_merged_samples = summary.patches_merged;
     report.mean_number_of_merged_samples = summary.mean_similar_samples;
   }

@@ -48,8 +48,11 @@ struct Super_resolved_surface
   std::vector<float> heights;
   std::vector<std::uint8_t> bin_valid;
   std::vector<std::uint8_t> patch_valid;
+  /// the patches the projection combines, of the valid ones (every valid one when empty): the merge
+  /// (stage 4b) refits a subset, and only those are combined
+  std::vector<std::uint8_t> combined;
   double sigma = 0;    ///< scale of the proximity weights (proximity_scale())
-  unsigned int k = 16; ///< patches combined per projection (8 until session 24)
+  unsigned int k = 16; ///< nearest input points whose patches are combined per projection (8 until session 24)
 
   /// Projection of the world point q onto patch i; false if q is not over its valid bins.
   bool project_on_patch(std::size_t i, const Vec3& q, Vec3& p, Vec3* normal) const
@@ -111,7 +114,7 @@ struct Super_resolved_surface
       ws.w0.clear();
       for(const auto& nd : ws.near)
       {
-        if(!patch_valid[nd.first])
+        if(!patch_valid[nd.first] || (!combined.empty() && !combined[nd.first]))
           continue;
         Vec3 p, n;
         if(!project_on_patch(nd.first, q, p, last ? &n : nullptr))

@@ -319,21 +319,58 @@ typedef CGAL::Search_traits<double, Invariant_entry, const double*, Invariant_co
                             CGAL::Dimension_tag<invariant_descriptor_size>>
     Invariant_traits;
 
-/// The default patch radius of a run that merges similar samples: 5 spacings (not 3), but no more than
+/// The default patch radius of a run that merges similar samples: 6 spacings (not 3), but no more than
 /// half the surface's median radius of curvature (`median_curvature`, of median_frames() over 9
 /// spacings, the frames of a default run: over 3 a one-directional texture's ridges still show, 9.3 on
 /// a sinusoid plane against 0.19 over 9) and never less than 3 spacings. A larger patch tells a true copy of the
 /// query's detail from a look-alike and registers it more finely: on a bumpy sphere of 4,000 points, whose every patch
 /// has 47 exact copies, the two twins merged lie a median 0.21 spacings from one at 0.01% noise and 3.8 at 0.1% (not
 /// copies) with 3-spacing patches, 0.26 and 0.31 with 5-spacing ones, whose registration also leaves half the shift
-/// (0.032 spacings against 0.055) and a third of the turn (doc/results.md, session 21). The quadric frames bound it:
+/// (0.032 spacings against 0.055) and a third of the turn (doc/results.md, session 21). 6 spacings rather than 5
+/// (session 25): on that sphere 18% more accurate at 0.1% noise, 5% less at 0.01%; at 7 spacings 21% more and
+/// 69% less (the frames' fit over three patch radii then spans the sphere's radius), the sinusoids 17 and 18%
+/// more accurate at 0.1% and 75% at 0.01%. The quadric frames bound it:
 /// over 4 or 5 spacings of a knurled torus whose tube has a radius of 0.25 (6.4 spacings), the merge is 25 and 55% less
 /// accurate than over 3 at 0.01% noise.
 inline double merge_patch_radius(double spacing, double median_curvature)
 {
-  const double narrowest = 3. * spacing, widest = 5. * spacing;
+  const double narrowest = 3. * spacing, widest = 6. * spacing;
   const double bound = median_curvature > 0 ? 0.5 / median_curvature : widest;
   return std::max(narrowest, std::min(widest, bound));
+}
+
+/// The merged fit takes the samples within this many input spacings (and a kernel length) of the patch's
+/// centre, and its field is valid there only: the registration wants wide patches (merge_patch_radius()),
+/// the projection reads a patch's field near its centre (proximity_scale()). On a bumpy sphere of 4,000
+/// points, 6-spacing patches fitted within 5 spacings: at 0.01% noise 14% more accurate than within 4, in a fifth
+/// more time (doc/results.md, session 25).
+constexpr double merge_fit_spacings = 5.;
+
+/// The spacing, in input spacings, of the patches the merge refits (spread_patches()): the projection
+/// combines the refitted patches only, and more of them (Super_resolved_surface::k). 1.2 spacings take 38% of
+/// the patches; on a bumpy sphere of 4,000 points at 0.1% noise they are as accurate as all of them (1.5 spacings,
+/// 28%: 5% less; doc/results.md, session 25).
+constexpr double merge_patch_spacing = 1.2;
+
+/// A subset of the valid patches (`valid`, indexed like `centres`) spread over the surface: greedily in
+/// index order, a patch is taken unless a taken one lies within `radius` of its centre. Every valid
+/// patch is then within `radius` of a taken one, and taken ones are at least `radius` apart.
+inline std::vector<std::uint8_t> spread_patches(const std::vector<Vec3>& centres, const Point_index& index,
+                                                const std::vector<std::uint8_t>& valid, double radius)
+{
+  const std::size_t n = centres.size();
+  std::vector<std::uint8_t> taken(n, 0), covered(n, 0);
+  std::vector<std::uint32_t> near;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    if(covered[i] || !valid[i])
+      continue;
+    taken[i] = 1;
+    index.radius_query(centres[i], radius, near);
+    for(std::uint32_t j : near)
+      covered[j] = 1;
+  }
+  return taken;
 }
 
 struct Similar_samples_parameters
@@ -350,6 +387,10 @@ struct Similar_samples_parameters
   double difference_scale = 64.;
   /// the patches to refit (all the valid ones when null); every valid patch can lend its samples
   const std::vector<std::uint8_t>* refit = nullptr;
+  /// the merged fit takes the samples within `fit_radius` plus a kernel length of the centre, and its field
+  /// replaces the patch's there; in the last pass the patch's bins it does not reach become invalid (0:
+  /// every sample, every bin the fit reaches)
+  double fit_radius = 0;
 };
 
 /// What the stage did, for the report.
@@ -364,7 +405,8 @@ struct Similar_samples_summary
 /// by kernel regression with `kp`.
 inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolved_surface& surface,
                                           const Kernel_parameters& kp, bool robust,
-                                          const Similar_samples_parameters& sp, int threads, Progress& progress)
+                                          const Similar_samples_parameters& sp, bool last_pass, int threads,
+                                          Progress& progress)
 {
   Similar_samples_summary summary;
   const std::size_t n = patches.size();
@@ -420,6 +462,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   tree.build();
 
   std::vector<float> merged_heights = surface.heights;
+  std::vector<std::uint8_t> merged_valid = surface.bin_valid;
   std::vector<std::uint8_t> merged(n, 0);
   std::vector<std::size_t> added(n, 0);
   struct Workspace
@@ -556,6 +599,13 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     }
     if(used == 0)
       return;
+    if(sp.fit_radius > 0)
+    {
+      const double rho = sp.fit_radius + kp.length;
+      w.samples.erase(std::remove_if(w.samples.begin(), w.samples.end(),
+                                     [&](const Weighted_sample& x) { return x.u * x.u + x.v * x.v > rho * rho; }),
+                      w.samples.end());
+    }
     kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw);
     if(w.field.valid.size() != static_cast<std::size_t>(nsr))
       return;
@@ -566,12 +616,16 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
         merged_heights[i * nsr + b] = w.field.height[b];
         any = true;
       }
+      else if(last_pass && sp.fit_radius > 0)
+        merged_valid[i * nsr + b] = 0;
     merged[i] = any;
     added[i] = w.samples.size() - own_count;
   });
   if(progress.cancelled())
     return summary;
   surface.heights.swap(merged_heights);
+  if(last_pass && sp.fit_radius > 0)
+    surface.bin_valid.swap(merged_valid);
   double total = 0;
   for(std::size_t i = 0; i < n; ++i)
     if(merged[i])
@@ -604,7 +658,8 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
   for(int pass = 0; pass < passes; ++pass)
   {
     progress.begin_stage(start + width * pass / passes, width / passes);
-    summary = merge_pass(patches, surface, lean, robust && pass + 1 == passes, sp, threads, progress);
+    const bool last = pass + 1 == passes;
+    summary = merge_pass(patches, surface, lean, robust && last, sp, last, threads, progress);
     if(progress.cancelled())
       break;
   }
