@@ -2,7 +2,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 //
 // Stage 4b (opt-in, `Settings::merge_similar_samples`): each fine field refitted on its own samples and
-// those of its four most similar patches, found again on the fine fields in every orientation.
+// those of its four most similar patches, found again on the fine fields in every orientation (the fields of
+// a subset spread over the surface, spread_patches(), near their centres, merge_fit_spacings).
 //
 // The first search (stage 3) compares descriptors in the frames' orientations only, which the quadric's
 // principal directions fix where the surface is curved and leave to chance where it is not: a bumpy
@@ -327,9 +328,10 @@ typedef CGAL::Search_traits<double, Invariant_entry, const double*, Invariant_co
 /// has 47 exact copies, the two twins merged lie a median 0.21 spacings from one at 0.01% noise and 3.8 at 0.1% (not
 /// copies) with 3-spacing patches, 0.26 and 0.31 with 5-spacing ones, whose registration also leaves half the shift
 /// (0.032 spacings against 0.055) and a third of the turn (doc/results.md, session 21). 6 spacings rather than 5
-/// (session 25): on that sphere 18% more accurate at 0.1% noise, 5% less at 0.01%; at 7 spacings 21% more and
-/// 69% less (the frames' fit over three patch radii then spans the sphere's radius), the sinusoids 17 and 18%
-/// more accurate at 0.1% and 75% at 0.01%. The quadric frames bound it:
+/// (session 25, a subset 1.5 spacings apart refitted whole): on that sphere 0.00102 against 0.00125 at 0.1% noise,
+/// 0.000153 against 0.000145 at 0.01%; at 7 spacings 0.000942 at 0.1% but, fitted within 4 spacings, 0.000245 at
+/// 0.01% against 0.000177 at 6 (the frames' fit over three patch radii then spans the sphere's radius). The
+/// quadric frames bound it:
 /// over 4 or 5 spacings of a knurled torus whose tube has a radius of 0.25 (6.4 spacings), the merge is 25 and 55% less
 /// accurate than over 3 at 0.01% noise.
 inline double merge_patch_radius(double spacing, double median_curvature)
