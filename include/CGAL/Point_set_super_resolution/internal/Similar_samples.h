@@ -464,7 +464,11 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   tree.build();
 
   std::vector<float> merged_heights = surface.heights;
-  std::vector<std::uint8_t> merged_valid = surface.bin_valid;
+  // the last pass invalidates the bins a fit within `fit_radius` does not reach (a copy only then)
+  const bool clear_unreached = last_pass && sp.fit_radius > 0;
+  std::vector<std::uint8_t> merged_valid;
+  if(clear_unreached)
+    merged_valid = surface.bin_valid;
   std::vector<std::uint8_t> merged(n, 0);
   std::vector<std::size_t> added(n, 0);
   struct Workspace
@@ -618,7 +622,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
         merged_heights[i * nsr + b] = w.field.height[b];
         any = true;
       }
-      else if(last_pass && sp.fit_radius > 0)
+      else if(clear_unreached)
         merged_valid[i * nsr + b] = 0;
     merged[i] = any;
     added[i] = w.samples.size() - own_count;
@@ -626,7 +630,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   if(progress.cancelled())
     return summary;
   surface.heights.swap(merged_heights);
-  if(last_pass && sp.fit_radius > 0)
+  if(clear_unreached)
     surface.bin_valid.swap(merged_valid);
   double total = 0;
   for(std::size_t i = 0; i < n; ++i)
