@@ -9,7 +9,7 @@
 //                              [--merge-similar]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
-// --mesh adds FILE to the table of every shape.
+// --mesh adds FILE to the table of every shape; with --shape, the --shapes table has that shape only.
 // --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
 // --by-distance adds to each table the output's share and RMS error by distance to the nearest input
 // point (where the error is: between the samples, or on them).
@@ -52,6 +52,7 @@ struct Config
   double period_in_spacings = 4; ///< texture period, in input spacings
   double noise = 0.0001;         ///< of the diagonal, in the --shapes and --ablation tables
   std::string shape = "bumpy-sphere";
+  bool shape_given = false;         ///< --shape given: the --shapes table has that shape only
   bool by_distance = false;         ///< the error by distance to the nearest input point, in the tables
   bool merged_row = false;          ///< the --shapes table also runs QSR with merge_similar_samples
   std::vector<std::string> meshes;  ///< added to the table of every shape
@@ -357,6 +358,8 @@ void shapes_table(const Config& cfg)
   std::printf("\n## Every shape: %zu input points, period %.1f spacings, noise %g%%, output 4x\n", cfg.points,
               cfg.period_in_spacings, 100 * cfg.noise);
   std::vector<std::string> names = psr::shape_names();
+  if(cfg.shape_given)
+    names = {cfg.shape};
   for(const std::string& m : cfg.meshes)
     names.push_back("mesh:" + m);
   for(const std::string& name : names)
@@ -636,7 +639,10 @@ int main(int argc, char** argv)
     else if(a == "--diagnose")
       td = true;
     else if(a == "--shape")
+    {
       cfg.shape = value();
+      cfg.shape_given = true;
+    }
     else if(a == "--mesh")
       cfg.meshes.push_back(value());
     else if(a == "--points")
