@@ -1476,9 +1476,23 @@ TEST(PatchSynthesis, AnisotropicKernelFollowsTheRidgesOfAOneDirectionalDetail)
 
   Height_field a_iso, a_aniso;
   kernel_field(r, r.size(), g, iso, false, a_iso, ws);
-  kernel_field(r, r.size(), g, aniso, false, a_aniso, ws);
-  std::printf("ridges: isotropic %.5f, anisotropic %.5f (amplitude 0.1)\n", rms(a_iso, ridges), rms(a_aniso, ridges));
+  Kernel_anisotropy chosen;
+  kernel_field(r, r.size(), g, aniso, false, a_aniso, ws, nullptr, &chosen);
+  std::printf("ridges: isotropic %.5f, anisotropic %.5f (amplitude 0.1), aspect %.1f\n", rms(a_iso, ridges),
+              rms(a_aniso, ridges), chosen.aspect);
   EXPECT_LT(rms(a_aniso, ridges), 0.7 * rms(a_iso, ridges));
+  // the anisotropy used is reported, and a fit given it (the merge's, stage 4b) is the same field
+  // without the search; given the isotropic kernel, the isotropic field
+  EXPECT_GT(chosen.aspect, 1.);
+  EXPECT_NEAR(chosen.ratio, ratio, 1e-9);
+  EXPECT_NEAR(chosen.gu, gu, 1e-9);
+  EXPECT_NEAR(chosen.gv, gv, 1e-9);
+  Height_field a_given, a_given_iso;
+  kernel_field(r, r.size(), g, aniso, false, a_given, ws, &chosen);
+  EXPECT_EQ(a_given.height, a_aniso.height);
+  const Kernel_anisotropy isotropic;
+  kernel_field(r, r.size(), g, aniso, false, a_given_iso, ws, &isotropic);
+  EXPECT_EQ(a_given_iso.height, a_iso.height);
 
   // two directions: the gate keeps the isotropic kernel
   const std::vector<Weighted_sample> c = samples(crate);

@@ -416,6 +416,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   surface.heights.assign(n * nsr, 0.f);
   surface.bin_valid.assign(n * nsr, 0);
   surface.patch_valid.assign(n, 0);
+  if(merge && s.kernel.length > 0)
+    surface.anisotropy.assign(n, Kernel_anisotropy());
   {
     struct Ws
     {
@@ -438,7 +440,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
       std::vector<Match> none;
       std::vector<Match>& used = s.kernel_heights && !s.similar_prior ? none : matches[i];
       used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), used, no_sets, surface.grid,
-                                         s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel);
+                                         s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel,
+                                         surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i]);
       if(f.number_of_valid_bins() == 0)
         return;
       surface.patch_valid[i] = 1;

@@ -359,6 +359,13 @@ inline void estimate_local_linear(const std::vector<Weighted_sample>& samples, c
   }
 }
 
+/// The anisotropy a kernel field was fitted with (choose_anisotropy()): the eigenvalue ratio of its
+/// gradients (Kernel_heights::dominant_direction()), and the kernel's aspect and direction (1: isotropic).
+struct Kernel_anisotropy
+{
+  double ratio = 1, aspect = 1, gu = 1, gv = 0;
+};
+
 /// Kernel regression of heights (a Gaussian process's posterior mean) over a prior mean `p`:
 /// `h(x) = p(x) + c + sum_j alpha_j k(x, x_j)`, `k(x, y) = exp(-|x - y|^2 / (2 length^2))`,
 /// `alpha = (K + nugget W^-1)^-1 (h - p - c)`, W the samples' weights and c the weighted mean of

@@ -503,9 +503,12 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
 /// field of its similar patches' samples `samples[n_own, end)` as prior mean where that predicts its own
 /// samples better (leave-one-out, closed form, over those within half the patch radius; the comparison
 /// is fair because both predictions leave out the same sample and nothing else). A bin is valid within
-/// two bin widths of an own sample. Returns whether the prior was used.
+/// two bin widths of an own sample. With `given`, the kernel has that anisotropy rather than the one
+/// choose_anisotropy() finds (one factorisation instead of up to five); the anisotropy used goes to
+/// `used` if given. Returns whether the prior was used.
 inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_t n_own, const Grid_geometry& grid,
-                         const Kernel_parameters& kp, bool robust, Height_field& out, Height_field_workspace& ws)
+                         const Kernel_parameters& kp, bool robust, Height_field& out, Height_field_workspace& ws,
+                         const Kernel_anisotropy* given = nullptr, Kernel_anisotropy* used = nullptr)
 {
   const double radius = 0.5 * grid.side * grid.bin_width;
   const int nb = grid.size();
@@ -537,10 +540,26 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   kh.gather(samples, n_own, extent, prior_at, radius);
   has_prior = has_prior && prior_everywhere;
   Eigen::LLT<Eigen::MatrixXd> llt;
-  if(!kh.factorise(llt) || !kh.solve(llt, false))
-    return false;
-  // ridges (one direction) take the anisotropic kernel, other details their waves
-  const double ratio = kp.anisotropic ? choose_anisotropy(kh, llt, radius) : 1.;
+  double ratio = 1;
+  if(given && kp.anisotropic)
+  {
+    ratio = given->ratio;
+    kh.aspect = given->aspect;
+    kh.gu = given->gu;
+    kh.gv = given->gv;
+    if(!kh.factorise(llt) || !kh.solve(llt, false))
+      return false;
+  }
+  else
+  {
+    if(!kh.factorise(llt) || !kh.solve(llt, false))
+      return false;
+    // ridges (one direction) take the anisotropic kernel, other details their waves
+    if(kp.anisotropic)
+      ratio = choose_anisotropy(kh, llt, radius);
+  }
+  if(used)
+    *used = Kernel_anisotropy{ratio, kh.aspect, kh.gu, kh.gv};
   if(kp.waves && kp.spacing > 0 && ratio > 0.15)
     choose_waves(kh, llt, radius, extent, kp.spacing);
   if(robust)
@@ -667,13 +686,14 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
 /// its `matches` (in `sources[match_sets[k]]`, weights w_sim). With `registration_rounds` > 0, each
 /// similar patch is then registered onto the estimate (refine_registration()) and the field rebuilt.
 /// With a kernel (`kernel.length > 0`), the field is kernel_field(): the patch's own samples over its
-/// similar patches' where they help; else the local linear heights of all the samples merged. Returns
-/// whether the similar patches' samples were used.
+/// similar patches' where they help, whose anisotropy goes to `anisotropy` if given; else the local
+/// linear heights of all the samples merged. Returns whether the similar patches' samples were used.
 inline bool synthesize_patch(const std::vector<const Patch_set*>& sources, std::uint32_t query_set, std::uint32_t i,
                              std::vector<Match>& matches, const std::vector<std::uint32_t>& match_sets,
                              const Grid_geometry& grid, bool robust, int registration_rounds, double max_shift,
                              Height_field& out, std::vector<Weighted_sample>& scratch, Height_field_workspace& ws,
-                             const Kernel_parameters& kernel = Kernel_parameters())
+                             const Kernel_parameters& kernel = Kernel_parameters(),
+                             Kernel_anisotropy* anisotropy = nullptr)
 {
   const double sigma = grid.bin_width / std::sqrt(2.); // exp(-t^2 / d_sr^2)
   // the kernel's prior leaves out the similar patches of the same scan whose samples can be the query's
@@ -699,7 +719,7 @@ inline bool synthesize_patch(const std::vector<const Patch_set*>& sources, std::
   };
   gather();
   if(kernel.length > 0)
-    return kernel_field(scratch, n_own, grid, kernel, robust, out, ws);
+    return kernel_field(scratch, n_own, grid, kernel, robust, out, ws, nullptr, anisotropy);
   estimate_height_field(scratch, grid, sigma, grid.bin_width, robust, out, ws, 1); // local linear
   if(matches.empty())
     return false;

@@ -51,6 +51,9 @@ struct Super_resolved_surface
   /// the patches the projection combines, of the valid ones (every valid one when empty): the merge
   /// (stage 4b) refits a subset, and only those are combined
   std::vector<std::uint8_t> combined;
+  /// per patch, the anisotropy of the kernel its field was fitted with (stage 4; empty without a kernel):
+  /// the merge (stage 4b) fits with it again
+  std::vector<Kernel_anisotropy> anisotropy;
   double sigma = 0;    ///< scale of the proximity weights (proximity_scale())
   unsigned int k = 16; ///< nearest input points whose patches are combined per projection (8 until session 24)
 

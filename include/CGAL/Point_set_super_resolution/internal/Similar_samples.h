@@ -612,7 +612,11 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
                                      [&](const Weighted_sample& x) { return x.u * x.u + x.v * x.v > rho * rho; }),
                       w.samples.end());
     }
-    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw);
+    // with the anisotropy stage 4 chose for the patch's own samples: choosing it again on the merged
+    // samples took four more factorisations per ridged patch for the same fields (sinusoids at 4,000
+    // points: 100 -> 42 s, accuracy within 0.6%; doc/results.md, session 26)
+    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw,
+                 surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i]);
     if(w.field.valid.size() != static_cast<std::size_t>(nsr))
       return;
     bool any = false;
