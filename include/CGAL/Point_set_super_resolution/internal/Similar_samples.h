@@ -605,12 +605,13 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     }
     if(used == 0)
       return;
+    std::size_t own_kept = own_count;
     if(sp.fit_radius > 0)
     {
       const double rho = sp.fit_radius + kp.length;
-      w.samples.erase(std::remove_if(w.samples.begin(), w.samples.end(),
-                                     [&](const Weighted_sample& x) { return x.u * x.u + x.v * x.v > rho * rho; }),
-                      w.samples.end());
+      const auto beyond = [&](const Weighted_sample& x) { return x.u * x.u + x.v * x.v > rho * rho; };
+      own_kept = own_count - std::count_if(w.samples.begin(), w.samples.begin() + own_count, beyond);
+      w.samples.erase(std::remove_if(w.samples.begin(), w.samples.end(), beyond), w.samples.end());
     }
     // with the anisotropy stage 4 chose for the patch's own samples: choosing it again on the merged
     // samples took four more factorisations per ridged patch for the same fields (sinusoids at 4,000
@@ -629,7 +630,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       else if(clear_unreached)
         merged_valid[i * nsr + b] = 0;
     merged[i] = any;
-    added[i] = w.samples.size() - own_count;
+    added[i] = w.samples.size() - own_kept;
   });
   if(progress.cancelled())
     return summary;
