@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # super_resolution_benchmark --methods: the table has the rows asked for and no other, and a method
-# it does not know is refused before anything runs. Usage: benchmark_methods_test.sh BENCHMARK
+# it does not know is refused before anything runs; --shape limits the --shapes table to that shape. Usage: benchmark_methods_test.sh BENCHMARK
 set -euo pipefail
 bench=$1
 out=$("$bench" --ablation --shape smooth-torus --points 1500 --methods "QSR,local fit")
@@ -18,4 +18,9 @@ if [ "$rc" -ne 2 ] || [[ "$err" != *"unknown method 'QSR (no such thing)'"* ]]; 
   echo "an unknown method: exit $rc, message [$err]"
   exit 1
 fi
-echo "rows: $(printf '%s' "$rows" | tr '\n' ',') ; unknown method refused"
+shapes=$("$bench" --shapes --shape smooth-torus --points 1500 --methods "local fit" | awk '/^### / { print $2 }')
+if [ "$shapes" != "smooth-torus" ]; then
+  echo "--shapes --shape smooth-torus: tables of [$shapes]"
+  exit 1
+fi
+echo "rows: $(printf '%s' "$rows" | tr '\n' ',') ; unknown method refused; --shape: one table"
