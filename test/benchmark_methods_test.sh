@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # super_resolution_benchmark --methods: the table has the rows asked for and no other, and a method
-# it does not know is refused before anything runs; --shape limits the --shapes table to that shape. Usage: benchmark_methods_test.sh BENCHMARK
+# it does not know is refused before anything runs; --shape limits the --shapes table to that shape.
+# Usage: benchmark_methods_test.sh BENCHMARK
 set -euo pipefail
 bench=$1
 out=$("$bench" --ablation --shape smooth-torus --points 1500 --methods "QSR,local fit")

@@ -547,17 +547,12 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
     kh.aspect = given->aspect;
     kh.gu = given->gu;
     kh.gv = given->gv;
-    if(!kh.factorise(llt) || !kh.solve(llt, false))
-      return false;
   }
-  else
-  {
-    if(!kh.factorise(llt) || !kh.solve(llt, false))
-      return false;
-    // ridges (one direction) take the anisotropic kernel, other details their waves
-    if(kp.anisotropic)
-      ratio = choose_anisotropy(kh, llt, radius);
-  }
+  if(!kh.factorise(llt) || !kh.solve(llt, false))
+    return false;
+  // ridges (one direction) take the anisotropic kernel, other details their waves
+  if(kp.anisotropic && !given)
+    ratio = choose_anisotropy(kh, llt, radius);
   if(used)
     *used = Kernel_anisotropy{ratio, kh.aspect, kh.gu, kh.gv};
   if(kp.waves && kp.spacing > 0 && ratio > 0.15)
