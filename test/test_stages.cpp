@@ -1013,61 +1013,228 @@ TEST(SimilarSamples, BestOrientationRecoversTheTurnAndTheMirror)
     }
 }
 
-// The merge ranks its candidates by their difference from the query after registration on the fine
-// fields, compared on every other bin: a copy of the query's field, turned by 0.1 radians, shifted and
-// raised, is registered from the identity (the turn and the shift recovered, the difference down to
-// rounding), the same on every other bin as on every bin, and ranked before a look-alike (the same
-// waves, another phase) whose best registration leaves a difference a hundred times larger.
-TEST(SimilarSamples, RegistrationOnEveryOtherBinRanksACopyBeforeALookAlike)
+namespace {
+/// Two patches' samples of the field `f` (the query's, patch 0) and of a copy of it seen through `truth`
+/// and 0.2 lower (patch 1), `count` each, uniform over the square of half-width 1.1, with Gaussian noise
+/// `noise`; with `look_alike`, a third patch: the same waves at another phase, seen the same way.
+template <typename F>
+Patch_set registration_patches(const F& f, const Oriented_match& truth, std::size_t count, double noise,
+                               bool look_alike, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> at(-1.1, 1.1);
+  std::normal_distribution<double> gauss(0., noise);
+  Patch_set ps;
+  ps.sample_offset.push_back(0);
+  for(int patch = 0; patch < (look_alike ? 3 : 2); ++patch)
+  {
+    for(std::size_t k = 0; k < count; ++k)
+    {
+      const double u = at(rng), v = at(rng);
+      double lu = u, lv = v;
+      if(patch > 0)
+        truth.lift(u, v, lu, lv);
+      const double h = f(lu, lv, patch == 2 ? 1. : 0.) - (patch > 0 ? 0.2 : 0.) + gauss(rng);
+      ps.samples.push_back(Patch_point{float(u), float(v), float(h)});
+    }
+    ps.sample_offset.push_back(ps.samples.size());
+  }
+  ps.patch_valid.assign(ps.sample_offset.size() - 1, 1);
+  return ps;
+}
+
+/// The fine fields of those patches on a 21-bin grid of half-width 1: the exact field `f` seen through
+/// each patch's coordinates, or (`fitted`) the kernel field of its samples
+template <typename F>
+Super_resolved_surface registration_fields(const Patch_set& ps, const F& f, const Oriented_match& truth, bool fitted,
+                                           double length)
 {
   Super_resolved_surface surface;
   surface.grid = sr_grid(1.0, 21);
   const Grid_geometry& g = surface.grid;
   const int nsr = g.size();
-  surface.heights.assign(3 * nsr, 0.f);
-  surface.bin_valid.assign(3 * nsr, 1);
-  auto f = [](double u, double v, double phase) {
-    return 0.1 * std::sin(5 * u + 2 * v + phase) * std::cos(3 * v - u) + 0.03 * u * v;
+  const std::size_t n = ps.sample_offset.size() - 1;
+  surface.heights.assign(n * nsr, 0.f);
+  surface.bin_valid.assign(n * nsr, 1);
+  surface.patch_valid.assign(n, 1);
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    if(fitted)
+    {
+      std::vector<Weighted_sample> own;
+      for(std::size_t k = ps.sample_offset[i]; k < ps.sample_offset[i + 1]; ++k)
+        own.push_back(Weighted_sample{ps.samples[k].u, ps.samples[k].v, ps.samples[k].h, 1.f});
+      Kernel_parameters kp;
+      kp.length = length;
+      kp.nugget = 1e-3;
+      kp.anisotropic = kp.waves = false;
+      Height_field field;
+      Height_field_workspace ws;
+      kernel_field(own, own.size(), g, kp, false, field, ws);
+      std::copy(field.height.begin(), field.height.end(), surface.heights.begin() + i * nsr);
+      std::copy(field.valid.begin(), field.valid.end(), surface.bin_valid.begin() + i * nsr);
+      continue;
+    }
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+      {
+        const double u = g.centre(a), v = g.centre(b);
+        double lu = u, lv = v;
+        if(i > 0)
+          truth.lift(u, v, lu, lv);
+        surface.heights[i * nsr + a * g.side + b] =
+            static_cast<float>(f(lu, lv, i == 2 ? 1. : 0.) - (i > 0 ? 0.2 : 0.));
+      }
+  }
+  return surface;
+}
+
+/// What the merge's registration compared until session 27: the query's fine field against the similar
+/// patch's, bin by bin over the disc of radius `radius` (every bin), the height offset free.
+double field_difference(const Super_resolved_surface& surface, double radius, Oriented_match& m)
+{
+  const Grid_geometry& g = surface.grid;
+  double sum = 0, sum2 = 0;
+  std::size_t count = 0;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+    {
+      const double u = g.centre(a), v = g.centre(b);
+      double su, sv, H;
+      m.unlift(u, v, su, sv);
+      if(u * u + v * v > radius * radius || !surface.interpolate(m.patch, su, sv, H))
+        continue;
+      const double d = surface.heights[a * g.side + b] - H;
+      sum += d;
+      sum2 += d * d;
+      ++count;
+    }
+  if(count < 10)
+    return std::numeric_limits<double>::infinity();
+  m.dh = sum / double(count);
+  return std::max(0., sum2 / double(count) - m.dh * m.dh);
+}
+
+/// The reference's pattern search: refine_on_fine_fields() with field_difference() as its cost
+double register_fields(const Super_resolved_surface& surface, double radius, double step, Oriented_match& m)
+{
+  double p[3] = {0., m.du, m.dv};
+  const std::array<double, 4> g0 = m.g;
+  auto at = [&](const double* q, Oriented_match& t) {
+    const double c = std::cos(q[0]), s = std::sin(q[0]);
+    t = m;
+    t.g = {g0[0] * c + g0[2] * s, g0[1] * c + g0[3] * s, -g0[0] * s + g0[2] * c, -g0[1] * s + g0[3] * c};
+    t.du = q[1];
+    t.dv = q[2];
+    return field_difference(surface, radius, t);
   };
+  Oriented_match best_m;
+  double best = at(p, best_m);
+  for(double scale = 0.5; scale > 0.003; scale *= 0.5)
+    for(int pass = 0; pass < 4; ++pass)
+    {
+      bool improved = false;
+      const double steps[3] = {scale * CGAL_PI / 8., scale * step, scale * step};
+      for(int k = 0; k < 3; ++k)
+        for(double sign : {1., -1.})
+        {
+          double q[3] = {p[0], p[1], p[2]};
+          q[k] += sign * steps[k];
+          Oriented_match t;
+          const double e = at(q, t);
+          if(e < best)
+          {
+            best = e;
+            best_m = t;
+            std::copy(q, q + 3, p);
+            improved = true;
+          }
+        }
+      if(!improved)
+        break;
+    }
+  m = best_m;
+  return best;
+}
+
+double bumps(double u, double v, double phase)
+{
+  return 0.1 * std::sin(5 * u + 2 * v + phase) * std::cos(3 * v - u) + 0.03 * u * v;
+}
+
+Oriented_match registration_truth()
+{
   Oriented_match truth;
   const double t = 0.1;
   truth.g = {std::cos(t), -std::sin(t), std::sin(t), std::cos(t)};
   truth.du = 0.04;
   truth.dv = -0.03;
-  for(int a = 0; a < g.side; ++a)
-    for(int b = 0; b < g.side; ++b)
-    {
-      const double u = g.centre(a), v = g.centre(b);
-      double lu, lv;
-      truth.lift(u, v, lu, lv);
-      surface.heights[a * g.side + b] = static_cast<float>(f(u, v, 0.));
-      surface.heights[nsr + a * g.side + b] = static_cast<float>(f(lu, lv, 0.) - 0.2);
-      surface.heights[2 * nsr + a * g.side + b] = static_cast<float>(f(lu, lv, 1.) - 0.2);
-    }
+  return truth;
+}
+} // namespace
+
+// The merge ranks its candidates by their difference from the query after registration
+// (refine_on_fine_fields(): the similar patch's samples against the query's fine field, the query's
+// samples against the similar patch's): a copy of the query, turned by 0.1 radians, shifted and lowered,
+// is registered from the identity (the turn and the shift recovered, the difference down to the bicubic
+// reading's error between the bins: 1.2e-7) and ranked before a look-alike (the same waves at another
+// phase, which a shift nearly absorbs: 5.9e-6) whose best registration leaves a difference 20 times larger
+// at least.
+TEST(SimilarSamples, RegistrationRanksACopyBeforeALookAlike)
+{
+  const Oriented_match truth = registration_truth();
+  const Patch_set ps = registration_patches(bumps, truth, 400, 0., true, 5);
+  const Super_resolved_surface surface = registration_fields(ps, bumps, truth, false, 0.);
   double variance = 0;
-  for(int k = 0; k < nsr; ++k)
-    variance += surface.heights[k] * surface.heights[k] / nsr;
-  const float* own = surface.heights.data();
-  const std::uint8_t* own_valid = surface.bin_valid.data();
-  auto registered = [&](std::uint32_t patch, int stride, Oriented_match& m) {
-    m.patch = patch;
-    return refine_on_fine_fields(surface, own, own_valid, 0.9, 0.1, m, 0.5, 0.003, stride);
-  };
-  Oriented_match copy2, copy1, look2;
-  const double d_copy2 = registered(1, 2, copy2), d_copy1 = registered(1, 1, copy1), d_look2 = registered(2, 2, look2);
-  std::printf("copy: difference %.3g (every other bin), %.3g (every bin); look-alike %.3g; field variance %.3g; "
-              "turn %.4f, shift (%.4f, %.4f), offset %.4f\n",
-              d_copy2, d_copy1, d_look2, variance, std::atan2(copy2.g[2], copy2.g[0]), copy2.du, copy2.dv, copy2.dh);
-  EXPECT_LT(d_copy2, 1e-4 * variance);
-  EXPECT_LT(d_copy1, 1e-4 * variance);
-  EXPECT_GT(d_look2, 100. * d_copy2);
-  for(const Oriented_match* m : {&copy2, &copy1})
+  for(const Patch_point& s : ps.samples)
+    variance += double(s.h) * s.h / double(ps.samples.size());
+  Oriented_match copy, look;
+  copy.patch = 1;
+  look.patch = 2;
+  const double d_copy = refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, copy);
+  const double d_look = refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, look);
+  std::printf("copy: difference %.3g; look-alike %.3g; variance %.3g; turn %.4f, shift (%.4f, %.4f), offset %.4f\n",
+              d_copy, d_look, variance, std::atan2(copy.g[2], copy.g[0]), copy.du, copy.dv, copy.dh);
+  EXPECT_LT(d_copy, 1e-5 * variance);
+  EXPECT_GT(d_look, 20. * d_copy);
+  EXPECT_NEAR(std::atan2(copy.g[2], copy.g[0]), 0.1, 0.003);
+  EXPECT_NEAR(copy.du, truth.du, 0.003);
+  EXPECT_NEAR(copy.dv, truth.dv, 0.003);
+  EXPECT_NEAR(copy.dh, 0.2, 0.002);
+}
+
+// Registration onto estimates, not the truth: when the fine fields are the kernel fits of sparse, noisy
+// samples (about 3 per period of the detail, as a bumpy sphere at 3 spacings per period), they err most
+// between the samples, and two fields compared bin by bin add both errors. Comparing each patch's samples
+// with the other's field registers a copy more finely: the turn's and the shift's errors over 20 copies
+// are under 0.75 of those of the field-to-field registration the merge used before. Measured in the
+// pipeline (bumpy sphere, 4,000 points, 4x, merged): 0.000938 -> 0.00073 at 3 spacings per period and
+// 0.01% noise, 0.00278 -> 0.00253 at 0.1% (doc/results.md, session 27).
+TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
+{
+  const Oriented_match truth = registration_truth();
+  double e_samples = 0, e_fields = 0;
+  for(unsigned seed = 0; seed < 20; ++seed)
   {
-    EXPECT_NEAR(std::atan2(m->g[2], m->g[0]), t, 0.003);
-    EXPECT_NEAR(m->du, truth.du, 0.003);
-    EXPECT_NEAR(m->dv, truth.dv, 0.003);
-    EXPECT_NEAR(m->dh, 0.2, 0.002);
+    const Patch_set ps = registration_patches(bumps, truth, 50, 0.01, false, 100 + seed);
+    const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
+    Oriented_match by_samples, by_fields;
+    by_samples.patch = by_fields.patch = 1;
+    refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, by_samples);
+    register_fields(surface, 0.9, 0.1, by_fields);
+    auto error = [&](const Oriented_match& m) {
+      // the displacement of a point at distance 0.5 from the centre, worst of the turn and the shift
+      const double turn = std::atan2(m.g[2], m.g[0]) - 0.1;
+      return std::pow(0.5 * turn, 2) + std::pow(m.du - truth.du, 2) + std::pow(m.dv - truth.dv, 2);
+    };
+    e_samples += error(by_samples);
+    e_fields += error(by_fields);
   }
+  e_samples = std::sqrt(e_samples / 20);
+  e_fields = std::sqrt(e_fields / 20);
+  std::printf("registration error (RMS over 20 copies): samples on fields %.4f, fields on fields %.4f\n", e_samples,
+              e_fields);
+  EXPECT_LT(e_samples, 0.75 * e_fields);
 }
 
 namespace {
@@ -1238,7 +1405,9 @@ TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
   };
   const double alike = merged_error(0.), weighed = merged_error(Similar_samples_parameters().difference_scale);
   std::printf("alone %.6f, merged alike %.6f, weighed %.6f\n", alone, alike, weighed);
-  EXPECT_LT(weighed, 0.9 * alike);
+  // 0.000497 against 0.000521 since the registration compares samples with fields (session 27; 0.9 of
+  // it before, when the registration compared two fields and was coarser)
+  EXPECT_LT(weighed, 0.97 * alike);
 }
 
 // The twins of the first pass are found and registered on the fields of the own samples, whose errors

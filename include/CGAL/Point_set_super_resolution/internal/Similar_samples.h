@@ -16,7 +16,8 @@
 //    of the difference, its mean being a height offset); the best orientation is registered
 //    (register_descriptors(): a shift within a bin and the height offset);
 // 3. the 16 best by that distance are registered on the fine fields (refine_on_fine_fields(): a turn
-//    and a shift, the height offset free) and ranked by the difference left; the four best lend their
+//    and a shift, the height offset free, each patch's samples compared with the other's field) and
+//    ranked by the difference left; the four best lend their
 //    samples, lifted into the query's coordinates, to a new kernel fit of the query's fine field (the
 //    kernel as chosen by stage 4, without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
@@ -206,53 +207,61 @@ inline bool best_orientation(const std::vector<float>& values, const std::vector
   return std::isfinite(variance);
 }
 
-/// The mean squared difference, over the bins of `own` (fine field of patch `i` of `surface`, valid in
-/// `own_valid`) within `radius` of the centre, between it and the similar patch's fine field lifted by
-/// `m`; with `free_offset`, the height offset `m.dh` is set to the mean difference first (and the
-/// variance returned). Infinite where fewer than a quarter of those bins overlap. With `stride` > 1,
-/// only every `stride`-th bin in each direction is compared.
-inline double lifted_field_difference(const Super_resolved_surface& surface, const float* own,
-                                      const std::uint8_t* own_valid, double radius, bool free_offset, Oriented_match& m,
-                                      int stride = 1)
+/// The registration's cost of the similar patch lifted by `m` onto patch `query` (of `patches`, fine
+/// fields in `surface`): the variance of the height differences between the similar patch's samples,
+/// lifted, and the query's fine field where they land, and between the query's own samples and the similar
+/// patch's fine field where they fall (the unlift), over the samples within `radius` of the query's
+/// centre; `m.dh` is set to their mean (the height offset). Samples, not a second field: a fine field
+/// errs most between its samples, and two fields compared bin by bin add both errors; a sample carries
+/// its noise only. Infinite with fewer than 10 such samples or none of the similar patch's.
+inline double registered_sample_difference(const Patch_set& patches, const Super_resolved_surface& surface,
+                                           std::size_t query, double radius, Oriented_match& m)
 {
-  const Grid_geometry& g = surface.grid;
   double sum = 0, sum2 = 0;
-  std::size_t count = 0, inside = 0;
-  for(int a = 0; a < g.side; a += stride)
-    for(int b = 0; b < g.side; b += stride)
-    {
-      const double u = g.centre(a), v = g.centre(b);
-      if(!own_valid[a * g.side + b] || u * u + v * v > radius * radius)
-        continue;
-      ++inside;
-      double su, sv, H;
-      m.unlift(u, v, su, sv);
-      if(!surface.interpolate(m.patch, su, sv, H))
-        continue;
-      const double d = own[a * g.side + b] - H;
-      sum += d;
-      sum2 += d * d;
-      ++count;
-    }
-  if(count == 0 || 4 * count < inside)
+  std::size_t count = 0, lent = 0;
+  const double r2 = radius * radius;
+  for(std::size_t k = patches.sample_offset[m.patch]; k < patches.sample_offset[m.patch + 1]; ++k)
+  {
+    const Patch_point& s = patches.samples[k];
+    double lu, lv, H;
+    m.lift(s.u, s.v, lu, lv);
+    if(lu * lu + lv * lv > r2 || !surface.interpolate(query, lu, lv, H))
+      continue;
+    const double d = H - s.h;
+    sum += d;
+    sum2 += d * d;
+    ++lent;
+  }
+  for(std::size_t k = patches.sample_offset[query]; k < patches.sample_offset[query + 1]; ++k)
+  {
+    const Patch_point& s = patches.samples[k];
+    double su, sv, H;
+    if(double(s.u) * s.u + double(s.v) * s.v > r2)
+      continue;
+    m.unlift(s.u, s.v, su, sv);
+    if(!surface.interpolate(m.patch, su, sv, H))
+      continue;
+    const double d = s.h - H;
+    sum += d;
+    sum2 += d * d;
+    ++count;
+  }
+  count += lent;
+  if(count < 10 || lent == 0)
     return std::numeric_limits<double>::infinity();
   const double mean = sum / double(count);
-  if(free_offset)
-  {
-    m.dh = mean;
-    return std::max(0., sum2 / double(count) - mean * mean);
-  }
-  return sum2 / double(count) - 2. * m.dh * mean + m.dh * m.dh;
+  m.dh = mean;
+  return std::max(0., sum2 / double(count) - mean * mean);
 }
 
-/// Refines the registration of `m` on the fine fields: a turn within the orientations' step (pi / 8)
+/// Refines the registration of `m` onto patch `query`: a turn within the orientations' step (pi / 8)
 /// and a shift within half a low-resolution bin `step`, by a pattern search on
-/// lifted_field_difference() (the height offset free, every `stride`-th bin), its steps halved from
+/// registered_sample_difference() within `radius` (the height offset free), its steps halved from
 /// `first_scale` to `last_scale` of those ranges (a search stopped at a scale goes on from the next).
 /// Returns the refined difference.
-inline double refine_on_fine_fields(const Super_resolved_surface& surface, const float* own,
-                                    const std::uint8_t* own_valid, double radius, double step, Oriented_match& m,
-                                    double first_scale = 0.5, double last_scale = 0.003, int stride = 1)
+inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
+                                    double radius, double step, Oriented_match& m, double first_scale = 0.5,
+                                    double last_scale = 0.003)
 {
   const std::array<double, 4> g0 = m.g;
   auto turned = [&](double delta) {
@@ -267,10 +276,12 @@ inline double refine_on_fine_fields(const Super_resolved_surface& surface, const
     t.g = turned(q[0]);
     t.du = q[1];
     t.dv = q[2];
-    const double e = lifted_field_difference(surface, own, own_valid, radius, true, t, stride);
+    const double e = registered_sample_difference(patches, surface, query, radius, t);
     return std::make_pair(e, t.dh);
   };
   std::pair<double, double> best = cost(p);
+  if(!std::isfinite(best.first))
+    return best.first; // too little overlap where it starts: not ranked
   for(double scale = first_scale; scale > last_scale; scale *= 0.5)
   {
     const double steps[3] = {scale * CGAL_PI / 8., scale * step, scale * step};
@@ -380,11 +391,10 @@ struct Similar_samples_parameters
   std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
   std::size_t kept = 16;        ///< best by the exact comparison, registered on the fine fields and ranked again
   std::size_t merged = 4;       ///< similar patches whose samples are merged, the best ranked
-  int ranking_stride = 2;       ///< the registration that ranks them compares every `ranking_stride`-th bin
-  double polish_scale = 0.125;  ///< the merged ones' registration, polished on every bin from this scale
+  double polish_scale = 0.125;  ///< the merged ones' registration, polished again from this scale
   int passes = 2;               ///< each pass after the first searches and registers on the last one's fields
   /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
-  /// the variance of the difference of its fine field from the query's after registration, `sigma^2`
+  /// the registration's difference left (registered_sample_difference()), `sigma^2`
   /// the noise the kernel's nugget stands for in the query's heights (0: every one weighs 1)
   double difference_scale = 64.;
   /// the patches to refit (all the valid ones when null); every valid patch can lend its samples
@@ -524,15 +534,14 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     }
     else
       std::sort(w.found.begin(), w.found.end(), by_distance);
-    const float* own = surface.heights.data() + i * nsr;
     const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     // Every kept candidate registered on the fine fields and ranked by the difference left: the ranking
     // by the low-resolution comparison misses the copies of a detail among look-alikes (a bumpy sphere at
     // 0.1% noise: the two twins merged were look-alikes, a median 3.8 spacings from any of the 47
     // copies, doc/results.md, session 21); registered first, the four best make the merge 8% more
-    // accurate there, 11% at 0.01% (session 22). The ranking registers on every other bin (it needs the
-    // order, not the last digit: the run a fifth faster for 0.7% of the accuracy), the merged ones are polished on
-    // every bin. A candidate whose field overlaps under a quarter of the query's disc is not ranked.
+    // accurate there, 11% at 0.01% (session 22). Since session 27 the registration compares samples with
+    // fields (registered_sample_difference()), not two fields bin by bin. The merged ones are polished
+    // from a finer scale. A candidate with fewer than 10 samples over the other's field is not ranked.
     std::vector<double> difference(w.found.size(), std::numeric_limits<double>::infinity());
     for(std::size_t k = 0; k < w.found.size(); ++k)
     {
@@ -544,9 +553,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.du = r.du;
       m.dv = r.dv;
       m.dh = r.dh;
-      if(std::isfinite(lifted_field_difference(surface, own, own_valid, half, false, m)))
-        difference[k] =
-            refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m, 0.5, 0.003, sp.ranking_stride);
+      difference[k] = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m);
     }
     std::vector<std::size_t> order(w.found.size());
     for(std::size_t k = 0; k < order.size(); ++k)
@@ -581,15 +588,16 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       if(!std::isfinite(difference[order[k]]))
         break; // the others are not ranked either
       Oriented_match& m = w.found[order[k]];
-      const double d = refine_on_fine_fields(surface, own, own_valid, half, 0.5 * lg.bin_width, m, sp.polish_scale);
+      const double d = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m, sp.polish_scale);
       if(!std::isfinite(d))
         continue;
       ++used;
       // A similar patch is only as good as its registration: on a bumpy sphere at 0.01% noise the lifted
       // samples of the two merged are 2 (first decile) to 15 (last) times as far from the truth as the
-      // query's own, and their fields' difference after registration ranks them (doc/results.md,
-      // session 20). Weighing them by it, rather than keeping or refusing them, keeps the ones that
-      // fill the query's sampling gaps, still better there than its own field.
+      // query's own, and their difference after registration ranks them (doc/results.md, session 20;
+      // since session 27 the samples' difference from the fields). Weighing them by it, rather than
+      // keeping or refusing them, keeps the ones that fill the query's sampling gaps, still better there
+      // than its own field.
       const float weight = sp.difference_scale > 0 && noise > 0
                                ? static_cast<float>(1. / (1. + d / (sp.difference_scale * noise)))
                                : 1.f;
