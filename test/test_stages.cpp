@@ -1089,8 +1089,9 @@ Super_resolved_surface registration_fields(const Patch_set& ps, const F& f, cons
   return surface;
 }
 
-/// What the merge's registration compared until session 27: the query's fine field against the similar
-/// patch's, bin by bin over the disc of radius `radius` (every bin), the height offset free.
+/// What the merge's registration compared until session 27 (with pattern_search_registration()): the
+/// query's fine field against the similar patch's, bin by bin over the disc of radius `radius` (every
+/// bin), the height offset free.
 double field_difference(const Super_resolved_surface& surface, double radius, Oriented_match& m)
 {
   const Grid_geometry& g = surface.grid;
@@ -1113,48 +1114,6 @@ double field_difference(const Super_resolved_surface& surface, double radius, Or
     return std::numeric_limits<double>::infinity();
   m.dh = sum / double(count);
   return std::max(0., sum2 / double(count) - m.dh * m.dh);
-}
-
-/// The reference's pattern search: refine_on_fine_fields() with field_difference() as its cost
-double register_fields(const Super_resolved_surface& surface, double radius, double step, Oriented_match& m)
-{
-  double p[3] = {0., m.du, m.dv};
-  const std::array<double, 4> g0 = m.g;
-  auto at = [&](const double* q, Oriented_match& t) {
-    const double c = std::cos(q[0]), s = std::sin(q[0]);
-    t = m;
-    t.g = {g0[0] * c + g0[2] * s, g0[1] * c + g0[3] * s, -g0[0] * s + g0[2] * c, -g0[1] * s + g0[3] * c};
-    t.du = q[1];
-    t.dv = q[2];
-    return field_difference(surface, radius, t);
-  };
-  Oriented_match best_m;
-  double best = at(p, best_m);
-  for(double scale = 0.5; scale > 0.003; scale *= 0.5)
-    for(int pass = 0; pass < 4; ++pass)
-    {
-      bool improved = false;
-      const double steps[3] = {scale * CGAL_PI / 8., scale * step, scale * step};
-      for(int k = 0; k < 3; ++k)
-        for(double sign : {1., -1.})
-        {
-          double q[3] = {p[0], p[1], p[2]};
-          q[k] += sign * steps[k];
-          Oriented_match t;
-          const double e = at(q, t);
-          if(e < best)
-          {
-            best = e;
-            best_m = t;
-            std::copy(q, q + 3, p);
-            improved = true;
-          }
-        }
-      if(!improved)
-        break;
-    }
-  m = best_m;
-  return best;
 }
 
 double bumps(double u, double v, double phase)
@@ -1221,7 +1180,8 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
     Oriented_match by_samples, by_fields;
     by_samples.patch = by_fields.patch = 1;
     refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, by_samples);
-    register_fields(surface, 0.9, 0.1, by_fields);
+    pattern_search_registration(by_fields, 0.1, 0.5, 0.003,
+                                [&](Oriented_match& t) { return field_difference(surface, 0.9, t); });
     auto error = [&](const Oriented_match& m) {
       // the displacement of a point at distance 0.5 from the centre, worst of the turn and the shift
       const double turn = std::atan2(m.g[2], m.g[0]) - 0.1;

@@ -254,14 +254,14 @@ inline double registered_sample_difference(const Patch_set& patches, const Super
   return std::max(0., sum2 / double(count) - mean * mean);
 }
 
-/// Refines the registration of `m` onto patch `query`: a turn within the orientations' step (pi / 8)
-/// and a shift within half a low-resolution bin `step`, by a pattern search on
-/// registered_sample_difference() within `radius` (the height offset free), its steps halved from
+/// Refines the registration of `m`: a turn within the orientations' step (pi / 8) and a shift within
+/// half a low-resolution bin `step`, by a pattern search on `difference(t)`, the registration's cost of
+/// the trial match `t` (which sets `t.dh`, the height offset being free), its steps halved from
 /// `first_scale` to `last_scale` of those ranges (a search stopped at a scale goes on from the next).
-/// Returns the refined difference.
-inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
-                                    double radius, double step, Oriented_match& m, double first_scale = 0.5,
-                                    double last_scale = 0.003)
+/// Returns the refined difference; infinite, `m` unchanged, where it is infinite at the start.
+template <typename Difference>
+double pattern_search_registration(Oriented_match& m, double step, double first_scale, double last_scale,
+                                   const Difference& difference)
 {
   const std::array<double, 4> g0 = m.g;
   auto turned = [&](double delta) {
@@ -276,7 +276,7 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
     t.g = turned(q[0]);
     t.du = q[1];
     t.dv = q[2];
-    const double e = registered_sample_difference(patches, surface, query, radius, t);
+    const double e = difference(t);
     return std::make_pair(e, t.dh);
   };
   std::pair<double, double> best = cost(p);
@@ -305,14 +305,22 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
         break;
     }
   }
-  if(std::isfinite(best.first))
-  {
-    m.g = turned(p[0]);
-    m.du = p[1];
-    m.dv = p[2];
-    m.dh = best.second;
-  }
+  m.g = turned(p[0]);
+  m.du = p[1];
+  m.dv = p[2];
+  m.dh = best.second;
   return best.first;
+}
+
+/// The merge's registration of `m` onto patch `query`: pattern_search_registration() on
+/// registered_sample_difference() within `radius`.
+inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
+                                    double radius, double step, Oriented_match& m, double first_scale = 0.5,
+                                    double last_scale = 0.003)
+{
+  return pattern_search_registration(m, step, first_scale, last_scale, [&](Oriented_match& t) {
+    return registered_sample_difference(patches, surface, query, radius, t);
+  });
 }
 
 /// a patch's invariant descriptor in the kd-tree of the candidates
