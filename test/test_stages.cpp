@@ -1197,6 +1197,66 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
   EXPECT_LT(e_samples, 0.75 * e_fields);
 }
 
+// Before the 16 are kept, the candidates that the low-resolution comparison ranks first are ranked again
+// by their samples' difference from the fields at its registration (keep_best_candidates()): on 7x7
+// readings of sparse, noisy fields (50 samples, about 3 per period of the detail) the comparison ranks
+// a look-alike (the same waves at another phase) before a copy turned by 0.1 radian in 4 of 20 cases,
+// the samples never. Measured in the pipeline (bumpy sphere, 4,000 points, 3 spacings per period, 0.1%
+// noise, 4x, merged): 0.00253 -> 0.00235 (doc/results.md, session 28).
+TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
+{
+  const Oriented_match truth = registration_truth();
+  int low_first = 0, ranked_first = 0;
+  for(unsigned seed = 0; seed < 20; ++seed)
+  {
+    Patch_set ps = registration_patches(bumps, truth, 50, 0.01, true, 200 + seed);
+    ps.lr_grid.side = 7;
+    ps.lr_grid.bin_width = 2. / 7.;
+    const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
+    const Grid_geometry& lg = ps.lr_grid;
+    const int nb = lg.size();
+    std::vector<float> coarse(3 * nb, 0.f);
+    std::vector<std::uint8_t> coarse_valid(3 * nb, 0);
+    for(int j = 0; j < 3; ++j)
+      for(int a = 0; a < lg.side; ++a)
+        for(int b = 0; b < lg.side; ++b)
+        {
+          double H = 0;
+          coarse_valid[j * nb + a * lg.side + b] = surface.interpolate(j, lg.centre(a), lg.centre(b), H);
+          coarse[j * nb + a * lg.side + b] = static_cast<float>(H);
+        }
+    std::vector<float> values;
+    std::vector<std::uint8_t> valid;
+    oriented_readings([&](double u, double v, double& H) { return surface.interpolate(0, u, v, H); }, lg, values,
+                      valid);
+    std::vector<Oriented_match> found;
+    for(std::uint32_t j = 1; j < 3; ++j)
+    {
+      Oriented_match m;
+      m.patch = j;
+      double variance = 0;
+      if(best_orientation(values, valid, coarse.data() + j * nb, coarse_valid.data() + j * nb, nb, m.orientation,
+                          m.flipped, variance))
+        m.distance = std::sqrt(variance);
+      else
+        m.distance = 1e30;
+      m.g = orientation_map(m.orientation);
+      found.push_back(m);
+    }
+    std::vector<Oriented_match> low = found, ranked = found;
+    keep_best_candidates(ps, surface, 0, 0.9, values, valid, coarse.data(), coarse_valid.data(), 0, 1, low);
+    keep_best_candidates(ps, surface, 0, 0.9, values, valid, coarse.data(), coarse_valid.data(), 2, 1, ranked);
+    ASSERT_EQ(low.size(), 1u);
+    ASSERT_EQ(ranked.size(), 1u);
+    low_first += low[0].patch == 1;
+    ranked_first += ranked[0].patch == 1;
+  }
+  std::printf("the copy ranked first in 20 cases: by the low-resolution comparison %d, ranked again %d\n", low_first,
+              ranked_first);
+  EXPECT_LE(low_first, 17);
+  EXPECT_GE(ranked_first, 19);
+}
+
 namespace {
 /// The fine fields of the sinusoid scan's patches, each the kernel field of its own samples (stage 4
 /// without similar patches), and their RMS error against the analytic residue in the central half of

@@ -15,9 +15,10 @@
 //    turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the variance
 //    of the difference, its mean being a height offset); the best orientation is registered
 //    (register_descriptors(): a shift within a bin and the height offset);
-// 3. the 16 best by that distance are registered on the fine fields (refine_on_fine_fields(): a turn
-//    and a shift, the height offset free, each patch's samples compared with the other's field) and
-//    ranked by the difference left; the four best lend their
+// 3. the 128 best by that distance are ranked again by each patch's samples compared with the other's
+//    field at that registration (keep_best_candidates(), registered_sample_difference()); the 16 best
+//    are registered on the fine fields (refine_on_fine_fields(): a turn and a shift, the height offset
+//    free, the same comparison) and ranked by the difference left; the four best lend their
 //    samples, lifted into the query's coordinates, to a new kernel fit of the query's fine field (the
 //    kernel as chosen by stage 4, without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
@@ -323,6 +324,51 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
   });
 }
 
+/// Keeps the `kept` best of the candidates `found` of patch `query` (their `distance` the low-resolution
+/// comparison's, their orientation chosen by it, `values` and `valid` the query's oriented_readings()):
+/// the `ranked` first by that distance are each registered at low resolution (register_descriptors()
+/// against their readings in `coarse` and `coarse_valid`, `nb` per patch) and ranked again by the square
+/// root of registered_sample_difference() there, within `radius`, their `distance` replaced by it (1e30
+/// where it is infinite); the others are dropped. `found` ends sorted, ties broken by the patch.
+inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
+                                 double radius, const std::vector<float>& values,
+                                 const std::vector<std::uint8_t>& valid, const float* coarse,
+                                 const std::uint8_t* coarse_valid, std::size_t ranked, std::size_t kept,
+                                 std::vector<Oriented_match>& found)
+{
+  const auto by_distance = [](const Oriented_match& x, const Oriented_match& y) {
+    return x.distance < y.distance || (x.distance == y.distance && x.patch < y.patch);
+  };
+  const auto keep = [&](std::size_t count) {
+    if(found.size() > count)
+    {
+      std::partial_sort(found.begin(), found.begin() + count, found.end(), by_distance);
+      found.resize(count);
+    }
+    else
+      std::sort(found.begin(), found.end(), by_distance);
+  };
+  if(ranked <= kept)
+  {
+    keep(kept);
+    return;
+  }
+  keep(ranked);
+  const Grid_geometry& lg = patches.lr_grid;
+  const std::size_t nb = static_cast<std::size_t>(lg.size());
+  for(Oriented_match& m : found)
+  {
+    Match r;
+    register_descriptors(values.data() + m.orientation * nb, valid.data() + m.orientation * nb, coarse + m.patch * nb,
+                         coarse_valid + m.patch * nb, lg, m.flipped, r);
+    m.du = r.du;
+    m.dv = r.dv;
+    const double d = registered_sample_difference(patches, surface, query, radius, m);
+    m.distance = std::isfinite(d) ? std::sqrt(d) : 1e30;
+  }
+  keep(kept);
+}
+
 /// a patch's invariant descriptor in the kd-tree of the candidates
 struct Invariant_entry
 {
@@ -397,10 +443,13 @@ inline std::vector<std::uint8_t> spread_patches(const std::vector<Vec3>& centres
 struct Similar_samples_parameters
 {
   std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
-  std::size_t kept = 16;        ///< best by the exact comparison, registered on the fine fields and ranked again
-  std::size_t merged = 4;       ///< similar patches whose samples are merged, the best ranked
-  double polish_scale = 0.125;  ///< the merged ones' registration, polished again from this scale
-  int passes = 2;               ///< each pass after the first searches and registers on the last one's fields
+  /// best by the exact comparison, ranked again by registered_sample_difference() after the low-resolution
+  /// registration (keep_best_candidates())
+  std::size_t ranked = 128;
+  std::size_t kept = 16;       ///< best of those, registered on the fine fields and ranked again
+  std::size_t merged = 4;      ///< similar patches whose samples are merged, the best ranked
+  double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
+  int passes = 2;              ///< each pass after the first searches and registers on the last one's fields
   /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
   /// the registration's difference left (registered_sample_difference()), `sigma^2`
   /// the noise the kernel's nugget stands for in the query's heights (0: every one weighs 1)
@@ -532,16 +581,8 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.g = orientation_map(o);
       w.found.push_back(m);
     }
-    const auto by_distance = [](const Oriented_match& x, const Oriented_match& y) {
-      return x.distance < y.distance || (x.distance == y.distance && x.patch < y.patch);
-    };
-    if(w.found.size() > sp.kept)
-    {
-      std::partial_sort(w.found.begin(), w.found.begin() + sp.kept, w.found.end(), by_distance);
-      w.found.resize(sp.kept);
-    }
-    else
-      std::sort(w.found.begin(), w.found.end(), by_distance);
+    keep_best_candidates(patches, surface, i, half, w.values, w.valid, coarse.data(), coarse_valid.data(), sp.ranked,
+                         sp.kept, w.found);
     const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     // Every kept candidate registered on the fine fields and ranked by the difference left: the ranking
     // by the low-resolution comparison misses the copies of a detail among look-alikes (a bumpy sphere at
