@@ -1197,12 +1197,13 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
   EXPECT_LT(e_samples, 0.75 * e_fields);
 }
 
-// Before the 16 are kept, the candidates that the low-resolution comparison ranks first are ranked again
-// by their samples' difference from the fields at its registration (keep_best_candidates()): on 7x7
+// Before the 16 are kept, the candidates that the low-resolution comparison finds are ranked again by
+// their samples' difference from the fields in the orientation it chose (keep_best_candidates()): on 7x7
 // readings of sparse, noisy fields (50 samples, about 3 per period of the detail) the comparison ranks
 // a look-alike (the same waves at another phase) before a copy turned by 0.1 radian in 4 of 20 cases,
 // the samples never. Measured in the pipeline (bumpy sphere, 4,000 points, 3 spacings per period, 0.1%
-// noise, 4x, merged): 0.00253 -> 0.00235 (doc/results.md, session 28).
+// noise, 4x, merged, every one of the 1024 candidates ranked again): 0.00253 -> 0.00208, at 0.01% 0.00073 ->
+// 0.00038 (doc/results.md, session 28).
 TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
 {
   const Oriented_match truth = registration_truth();
@@ -1244,8 +1245,8 @@ TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
       found.push_back(m);
     }
     std::vector<Oriented_match> low = found, ranked = found;
-    keep_best_candidates(ps, surface, 0, 0.9, values, valid, coarse.data(), coarse_valid.data(), 0, 1, low);
-    keep_best_candidates(ps, surface, 0, 0.9, values, valid, coarse.data(), coarse_valid.data(), 2, 1, ranked);
+    keep_best_candidates(ps, surface, 0, 0.9, 0, 1, low);
+    keep_best_candidates(ps, surface, 0, 0.9, 2, 1, ranked);
     ASSERT_EQ(low.size(), 1u);
     ASSERT_EQ(ranked.size(), 1u);
     low_first += low[0].patch == 1;

@@ -10,17 +10,17 @@
 // sphere's true twins are 6.65 of its 19 among its matches (doc/results.md, session 15). Here:
 // 1. each fine field is described by the magnitudes of its angular harmonics on rings around the centre,
 //    which do not change under a turn or a mirror of the (u, v) plane (invariant_descriptor());
-// 2. the `candidates` nearest in that descriptor (a CGAL kd-tree), the patches that overlap the query's
-//    excluded, are compared exactly: the query's fine field read at the low-resolution bin centres
-//    turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the variance
-//    of the difference, its mean being a height offset); the best orientation is registered
-//    (register_descriptors(): a shift within a bin and the height offset);
-// 3. the 128 best by that distance are ranked again by each patch's samples compared with the other's
-//    field at that registration (keep_best_candidates(), registered_sample_difference()); the 16 best
-//    are registered on the fine fields (refine_on_fine_fields(): a turn and a shift, the height offset
-//    free, the same comparison) and ranked by the difference left; the four best lend their
-//    samples, lifted into the query's coordinates, to a new kernel fit of the query's fine field (the
-//    kernel as chosen by stage 4, without its waves).
+// 2. the `candidates` (1024) nearest in that descriptor (a CGAL kd-tree), the patches that overlap the
+//    query's excluded, are compared exactly: the query's fine field read at the low-resolution bin
+//    centres turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the
+//    variance of the difference, its mean being a height offset), which chooses the orientation;
+// 3. in that orientation they are ranked again by each patch's samples compared with the other's field
+//    (keep_best_candidates(), registered_sample_difference()); the 16 best are registered at low
+//    resolution (register_descriptors(): a shift within a bin and the height offset), then on the fine
+//    fields (refine_on_fine_fields(): a turn and a shift, the height offset free, the same comparison)
+//    and ranked by the difference left; the four best lend their samples, lifted into the query's
+//    coordinates, to a new kernel fit of the query's fine field (the kernel as chosen by stage 4,
+//    without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
 // first one merged.
 // Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
@@ -325,15 +325,12 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
 }
 
 /// Keeps the `kept` best of the candidates `found` of patch `query` (their `distance` the low-resolution
-/// comparison's, their orientation chosen by it, `values` and `valid` the query's oriented_readings()):
-/// the `ranked` first by that distance are each registered at low resolution (register_descriptors()
-/// against their readings in `coarse` and `coarse_valid`, `nb` per patch) and ranked again by the square
-/// root of registered_sample_difference() there, within `radius`, their `distance` replaced by it (1e30
-/// where it is infinite); the others are dropped. `found` ends sorted, ties broken by the patch.
+/// comparison's, their orientation chosen by it): the `ranked` first by that distance are ranked again
+/// by the square root of registered_sample_difference() within `radius` in that orientation, unshifted,
+/// their `distance` replaced by it (1e30 where it is infinite); the others are dropped. `found` ends
+/// sorted, ties broken by the patch.
 inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
-                                 double radius, const std::vector<float>& values,
-                                 const std::vector<std::uint8_t>& valid, const float* coarse,
-                                 const std::uint8_t* coarse_valid, std::size_t ranked, std::size_t kept,
+                                 double radius, std::size_t ranked, std::size_t kept,
                                  std::vector<Oriented_match>& found)
 {
   const auto by_distance = [](const Oriented_match& x, const Oriented_match& y) {
@@ -353,16 +350,11 @@ inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_
     keep(kept);
     return;
   }
-  keep(ranked);
-  const Grid_geometry& lg = patches.lr_grid;
-  const std::size_t nb = static_cast<std::size_t>(lg.size());
+  if(found.size() > ranked)
+    keep(ranked);
   for(Oriented_match& m : found)
   {
-    Match r;
-    register_descriptors(values.data() + m.orientation * nb, valid.data() + m.orientation * nb, coarse + m.patch * nb,
-                         coarse_valid + m.patch * nb, lg, m.flipped, r);
-    m.du = r.du;
-    m.dv = r.dv;
+    m.du = m.dv = 0;
     const double d = registered_sample_difference(patches, surface, query, radius, m);
     m.distance = std::isfinite(d) ? std::sqrt(d) : 1e30;
   }
@@ -442,10 +434,10 @@ inline std::vector<std::uint8_t> spread_patches(const std::vector<Vec3>& centres
 
 struct Similar_samples_parameters
 {
-  std::size_t candidates = 512; ///< nearest in the invariant descriptor, compared exactly
-  /// best by the exact comparison, ranked again by registered_sample_difference() after the low-resolution
-  /// registration (keep_best_candidates())
-  std::size_t ranked = 128;
+  std::size_t candidates = 1024; ///< nearest in the invariant descriptor, compared exactly
+  /// best by the exact comparison, ranked again by registered_sample_difference() in the orientation it
+  /// chose (keep_best_candidates()): every one
+  std::size_t ranked = 1024;
   std::size_t kept = 16;       ///< best of those, registered on the fine fields and ranked again
   std::size_t merged = 4;      ///< similar patches whose samples are merged, the best ranked
   double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
@@ -581,8 +573,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.g = orientation_map(o);
       w.found.push_back(m);
     }
-    keep_best_candidates(patches, surface, i, half, w.values, w.valid, coarse.data(), coarse_valid.data(), sp.ranked,
-                         sp.kept, w.found);
+    keep_best_candidates(patches, surface, i, half, sp.ranked, sp.kept, w.found);
     const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     // Every kept candidate registered on the fine fields and ranked by the difference left: the ranking
     // by the low-resolution comparison misses the copies of a detail among look-alikes (a bumpy sphere at
