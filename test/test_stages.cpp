@@ -1216,20 +1216,16 @@ TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
     const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
     const Grid_geometry& lg = ps.lr_grid;
     const int nb = lg.size();
-    std::vector<float> coarse(3 * nb, 0.f);
-    std::vector<std::uint8_t> coarse_valid(3 * nb, 0);
-    for(int j = 0; j < 3; ++j)
-      for(int a = 0; a < lg.side; ++a)
-        for(int b = 0; b < lg.side; ++b)
-        {
-          double H = 0;
-          coarse_valid[j * nb + a * lg.side + b] = surface.interpolate(j, lg.centre(a), lg.centre(b), H);
-          coarse[j * nb + a * lg.side + b] = static_cast<float>(H);
-        }
-    std::vector<float> values;
-    std::vector<std::uint8_t> valid;
-    oriented_readings([&](double u, double v, double& H) { return surface.interpolate(0, u, v, H); }, lg, values,
-                      valid);
+    // each field read at the low-resolution centres: orientation 0 of its oriented readings
+    std::vector<float> values, coarse;
+    std::vector<std::uint8_t> valid, coarse_valid;
+    for(int j = 2; j >= 0; --j)
+    {
+      oriented_readings([&](double u, double v, double& H) { return surface.interpolate(j, u, v, H); }, lg, values,
+                        valid);
+      coarse.insert(coarse.begin(), values.begin(), values.begin() + nb);
+      coarse_valid.insert(coarse_valid.begin(), valid.begin(), valid.begin() + nb);
+    }
     std::vector<Oriented_match> found;
     for(std::uint32_t j = 1; j < 3; ++j)
     {
