@@ -1198,16 +1198,18 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
 }
 
 // Before the 16 are kept, the candidates that the low-resolution comparison finds are ranked again by
-// their samples' difference from the fields in the orientation it chose (keep_best_candidates()): on 7x7
-// readings of sparse, noisy fields (50 samples, about 3 per period of the detail) the comparison ranks
-// a look-alike (the same waves at another phase) before a copy turned by 0.1 radian in 4 of 20 cases,
-// the samples never. Measured in the pipeline (bumpy sphere, 4,000 points, 3 spacings per period, 0.1%
-// noise, 4x, merged, every one of the 1024 candidates ranked again): 0.00253 -> 0.00208, at 0.01% 0.00073 ->
-// 0.00038 (doc/results.md, session 28).
+// the query's own samples against their fields in the orientation it chose (keep_best_candidates(),
+// query_sample_difference()): on 7x7 readings of sparse, noisy fields (50 samples, about 3 per period of
+// the detail) the comparison ranks a look-alike (the same waves at another phase) before a copy turned by
+// 0.1 radian in 4 of 20 cases, the query's samples never, and no worse than both patches' samples
+// against each other's fields (registered_sample_difference(), the registration's cost). Measured in the
+// pipeline (bumpy sphere, 4,000 points, 3 spacings per period, 0.1% noise, 4x, merged): ranked by the
+// low-resolution comparison 0.00253, by both patches' samples (1024 candidates) 0.00208, by the query's
+// samples (2048) 0.00187 (doc/results.md, sessions 28 and 29).
 TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
 {
   const Oriented_match truth = registration_truth();
-  int low_first = 0, ranked_first = 0;
+  int low_first = 0, ranked_first = 0, both_first = 0;
   for(unsigned seed = 0; seed < 20; ++seed)
   {
     Patch_set ps = registration_patches(bumps, truth, 50, 0.01, true, 200 + seed);
@@ -1247,11 +1249,63 @@ TEST(SimilarSamples, CandidatesRankedAgainBySamplesKeepTheCopies)
     ASSERT_EQ(ranked.size(), 1u);
     low_first += low[0].patch == 1;
     ranked_first += ranked[0].patch == 1;
+    // both patches' samples, in the same orientations, unshifted
+    double both[2];
+    for(int j = 0; j < 2; ++j)
+    {
+      Oriented_match m = found[j];
+      m.du = m.dv = 0;
+      both[j] = registered_sample_difference(ps, surface, 0, 0.9, m);
+    }
+    both_first += both[0] < both[1];
   }
-  std::printf("the copy ranked first in 20 cases: by the low-resolution comparison %d, ranked again %d\n", low_first,
-              ranked_first);
+  std::printf("the copy ranked first in 20 cases: by the low-resolution comparison %d, by the query's samples %d, "
+              "by both patches' samples %d\n",
+              low_first, ranked_first, both_first);
   EXPECT_LE(low_first, 17);
   EXPECT_GE(ranked_first, 19);
+  EXPECT_GE(ranked_first, both_first);
+}
+
+// The ranking's comparison reads the query's samples only: a candidate's own samples do not change it,
+// the query's do; the variance, not the mean (a height offset is free); fewer than 10 samples in the
+// radius is no comparison.
+TEST(SimilarSamples, QuerySampleDifferenceReadsTheQuerySamplesAgainstTheCandidateField)
+{
+  const Oriented_match truth = registration_truth();
+  Patch_set ps = registration_patches(bumps, truth, 50, 0.01, true, 7);
+  const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
+  Oriented_match m = truth;
+  m.patch = 1;
+  const double d = query_sample_difference(ps, surface, 0, 0.9, m);
+  ASSERT_TRUE(std::isfinite(d));
+  // the copy's field at the true registration: the query's samples differ by their noise (0.01) and the
+  // copy's field's error between its own samples (0.0255 in all), not by the detail (amplitude 0.1)
+  EXPECT_LT(std::sqrt(d), 0.03);
+  // a height offset on every query sample changes the mean only
+  Patch_set raised = ps;
+  for(std::size_t k = raised.sample_offset[0]; k < raised.sample_offset[1]; ++k)
+    raised.samples[k].h += 0.25f;
+  Oriented_match r = truth;
+  r.patch = 1;
+  const double dr = query_sample_difference(raised, surface, 0, 0.9, r);
+  EXPECT_NEAR(dr, d, 1e-6);
+  EXPECT_NEAR(r.dh, m.dh + 0.25, 1e-5);
+  // the candidate's samples are not read
+  Patch_set moved = ps;
+  for(std::size_t k = moved.sample_offset[1]; k < moved.sample_offset[2]; ++k)
+    moved.samples[k].h += 1.f;
+  Oriented_match c = truth;
+  c.patch = 1;
+  EXPECT_EQ(query_sample_difference(moved, surface, 0, 0.9, c), d);
+  // the look-alike (patch 2) at the copy's registration: 3.4 times the variance
+  Oriented_match w = truth;
+  w.patch = 2;
+  EXPECT_GT(query_sample_difference(ps, surface, 0, 0.9, w), 2. * d);
+  // a radius holding fewer than 10 of the query's samples
+  Oriented_match t = truth;
+  t.patch = 1;
+  EXPECT_FALSE(std::isfinite(query_sample_difference(ps, surface, 0, 0.05, t)));
 }
 
 namespace {
@@ -1430,7 +1484,9 @@ TEST(SimilarSamples, SimilarPatchesWeighByTheirFieldsDifference)
 // The twins of the first pass are found and registered on the fields of the own samples, whose errors
 // the registration inherits; a second pass, run on the merged fields, finds and registers them better
 // (merge_similar_samples() runs two: here one pass over every patch, then one more over the measured
-// ones, on the first's fields).
+// ones, on the first's fields). Since session 29 the candidates are ranked by the query's samples and
+// the first pass is the better for it (0.00196 -> 0.00184), the second gains 4% (7% before: 0.00183 ->
+// 0.00176 after both); ranking the second pass by both patches' samples made it 0.001776.
 TEST(SimilarSamples, MergedAgainOnTheMergedFieldsIsMoreAccurate)
 {
   const auto s = bump_scan(2500, 0.25, 0.04, 5, 0.002, 11);
@@ -1449,7 +1505,7 @@ TEST(SimilarSamples, MergedAgainOnTheMergedFieldsIsMoreAccurate)
   const double two = fine_field_error(*s, o->surface);
   std::printf("alone %.6f, one pass %.6f, two %.6f\n", alone, one, two);
   EXPECT_LT(one, alone);
-  EXPECT_LT(two, 0.95 * one);
+  EXPECT_LT(two, 0.97 * one);
 }
 
 // Where the patch alone is already exact (a sinusoid, which the kernel's waves represent), the merge

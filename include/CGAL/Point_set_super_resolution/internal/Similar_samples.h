@@ -10,17 +10,17 @@
 // sphere's true twins are 6.65 of its 19 among its matches (doc/results.md, session 15). Here:
 // 1. each fine field is described by the magnitudes of its angular harmonics on rings around the centre,
 //    which do not change under a turn or a mirror of the (u, v) plane (invariant_descriptor());
-// 2. the `candidates` (1024) nearest in that descriptor (a CGAL kd-tree), the patches that overlap the
+// 2. the `candidates` (2048) nearest in that descriptor (a CGAL kd-tree), the patches that overlap the
 //    query's excluded, are compared exactly: the query's fine field read at the low-resolution bin
 //    centres turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the
 //    variance of the difference, its mean being a height offset), which chooses the orientation;
-// 3. in that orientation they are ranked again by each patch's samples compared with the other's field
-//    (keep_best_candidates(), registered_sample_difference()); the 16 best are registered at low
+// 3. in that orientation they are ranked again by the query's own samples compared with the candidate's
+//    field (keep_best_candidates(), query_sample_difference()); the 16 best are registered at low
 //    resolution (register_descriptors(): a shift within a bin and the height offset), then on the fine
-//    fields (refine_on_fine_fields(): a turn and a shift, the height offset free, the same comparison)
-//    and ranked by the difference left; the four best lend their samples, lifted into the query's
-//    coordinates, to a new kernel fit of the query's fine field (the kernel as chosen by stage 4,
-//    without its waves).
+//    fields (refine_on_fine_fields(): a turn and a shift, the height offset free, each patch's samples
+//    against the other's field, registered_sample_difference()) and ranked by the difference left;
+//    the four best lend their samples, lifted into the query's coordinates, to a new kernel fit of the
+//    query's fine field (the kernel as chosen by stage 4, without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
 // first one merged.
 // Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
@@ -208,6 +208,30 @@ inline bool best_orientation(const std::vector<float>& values, const std::vector
   return std::isfinite(variance);
 }
 
+/// Adds to `sum`, `sum2` and `count` the differences between patch `query`'s own samples within `radius`
+/// of its centre and the fine field of the similar patch `m.patch` where `m` unlifts them (those that
+/// fall outside it are skipped).
+inline void add_query_sample_differences(const Patch_set& patches, const Super_resolved_surface& surface,
+                                         std::size_t query, double radius, const Oriented_match& m, double& sum,
+                                         double& sum2, std::size_t& count)
+{
+  const double r2 = radius * radius;
+  for(std::size_t k = patches.sample_offset[query]; k < patches.sample_offset[query + 1]; ++k)
+  {
+    const Patch_point& s = patches.samples[k];
+    double su, sv, H;
+    if(double(s.u) * s.u + double(s.v) * s.v > r2)
+      continue;
+    m.unlift(s.u, s.v, su, sv);
+    if(!surface.interpolate(m.patch, su, sv, H))
+      continue;
+    const double d = s.h - H;
+    sum += d;
+    sum2 += d * d;
+    ++count;
+  }
+}
+
 /// The registration's cost of the similar patch lifted by `m` onto patch `query` (of `patches`, fine
 /// fields in `surface`): the variance of the height differences between the similar patch's samples,
 /// lifted, and the query's fine field where they land, and between the query's own samples and the similar
@@ -233,22 +257,28 @@ inline double registered_sample_difference(const Patch_set& patches, const Super
     sum2 += d * d;
     ++lent;
   }
-  for(std::size_t k = patches.sample_offset[query]; k < patches.sample_offset[query + 1]; ++k)
-  {
-    const Patch_point& s = patches.samples[k];
-    double su, sv, H;
-    if(double(s.u) * s.u + double(s.v) * s.v > r2)
-      continue;
-    m.unlift(s.u, s.v, su, sv);
-    if(!surface.interpolate(m.patch, su, sv, H))
-      continue;
-    const double d = s.h - H;
-    sum += d;
-    sum2 += d * d;
-    ++count;
-  }
+  add_query_sample_differences(patches, surface, query, radius, m, sum, sum2, count);
   count += lent;
   if(count < 10 || lent == 0)
+    return std::numeric_limits<double>::infinity();
+  const double mean = sum / double(count);
+  m.dh = mean;
+  return std::max(0., sum2 / double(count) - mean * mean);
+}
+
+/// The cost of the similar patch `m.patch` in the orientation and shift of `m` measured by patch `query`'s
+/// own samples alone: the variance of their differences from the similar patch's fine field where `m`
+/// unlifts them, within `radius` of the query's centre (add_query_sample_differences()); `m.dh` is set to
+/// their mean. Infinite with fewer than 10 such samples. The ranking's comparison: the query's samples
+/// are the only data that are the query's own (its field is fitted on them; a similar patch's samples
+/// add that patch's sampling to the query's field's errors between its samples).
+inline double query_sample_difference(const Patch_set& patches, const Super_resolved_surface& surface,
+                                      std::size_t query, double radius, Oriented_match& m)
+{
+  double sum = 0, sum2 = 0;
+  std::size_t count = 0;
+  add_query_sample_differences(patches, surface, query, radius, m, sum, sum2, count);
+  if(count < 10)
     return std::numeric_limits<double>::infinity();
   const double mean = sum / double(count);
   m.dh = mean;
@@ -326,7 +356,7 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
 
 /// Keeps the `kept` best of the candidates `found` of patch `query` (their `distance` the low-resolution
 /// comparison's, their orientation chosen by it): the `ranked` first by that distance are ranked again
-/// by the square root of registered_sample_difference() within `radius` in that orientation, unshifted,
+/// by the square root of query_sample_difference() within `radius` in that orientation, unshifted,
 /// their `distance` replaced by it (1e30 where it is infinite); the others are dropped. `found` ends
 /// sorted, ties broken by the patch.
 inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_surface& surface, std::size_t query,
@@ -355,7 +385,7 @@ inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_
   for(Oriented_match& m : found)
   {
     m.du = m.dv = 0;
-    const double d = registered_sample_difference(patches, surface, query, radius, m);
+    const double d = query_sample_difference(patches, surface, query, radius, m);
     m.distance = std::isfinite(d) ? std::sqrt(d) : 1e30;
   }
   keep(kept);
@@ -434,10 +464,10 @@ inline std::vector<std::uint8_t> spread_patches(const std::vector<Vec3>& centres
 
 struct Similar_samples_parameters
 {
-  std::size_t candidates = 1024; ///< nearest in the invariant descriptor, compared exactly
-  /// best by the exact comparison, ranked again by registered_sample_difference() in the orientation it
+  std::size_t candidates = 2048; ///< nearest in the invariant descriptor, compared exactly
+  /// best by the exact comparison, ranked again by query_sample_difference() in the orientation it
   /// chose (keep_best_candidates()): every one
-  std::size_t ranked = 1024;
+  std::size_t ranked = 2048;
   std::size_t kept = 16;       ///< best of those, registered on the fine fields and ranked again
   std::size_t merged = 4;      ///< similar patches whose samples are merged, the best ranked
   double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
