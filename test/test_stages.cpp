@@ -396,6 +396,91 @@ TEST(HeightField, BicubicInterpolationKeepsTheCrestsOfAFineSinusoid)
   EXPECT_FALSE(bicubic_height(g, h.data(), valid.data(), g.centre(0) - 0.2, v, 0.25, out));
 }
 
+// bicubic_height() takes Catmull-Rom only where all 16 bins around the point are valid: one invalid bin
+// anywhere among them (each row's four validity bytes are tested as one word) gives bilinear_height().
+TEST(HeightField, BicubicFallsBackToBilinearWhereOneOfItsSixteenBinsIsInvalid)
+{
+  Grid_geometry g;
+  g.side = 9;
+  g.bin_width = 0.1;
+  std::vector<float> h(g.size());
+  for(int k = 0; k < g.size(); ++k)
+    h[k] = static_cast<float>(std::sin(0.7 * k) + 0.1 * k);
+  const double u = g.centre(4) + 0.03, v = g.centre(3) + 0.07; // cell (4, 3): bins 3..6 and 2..5
+  std::vector<std::uint8_t> valid(g.size(), 1);
+  double all = 0, lin = 0, out = 0;
+  ASSERT_TRUE(bicubic_height(g, h.data(), valid.data(), u, v, 0.25, all));
+  ASSERT_TRUE(bilinear_height(g, h.data(), valid.data(), u, v, 0.25, lin));
+  EXPECT_GT(std::abs(all - lin), 1e-3);
+  for(int a = 3; a <= 6; ++a)
+    for(int b = 2; b <= 5; ++b)
+    {
+      std::vector<std::uint8_t> one = valid;
+      one[a * g.side + b] = 0;
+      double expected = 0;
+      const bool has = bilinear_height(g, h.data(), one.data(), u, v, 0.25, expected);
+      ASSERT_EQ(bicubic_height(g, h.data(), one.data(), u, v, 0.25, out), has) << a << " " << b;
+      if(has)
+        EXPECT_EQ(out, expected) << a << " " << b;
+    }
+  // a bin just outside the 16 changes nothing, and a validity byte other than 1 still counts as valid
+  std::vector<std::uint8_t> outside = valid;
+  outside[2 * g.side + 3] = outside[4 * g.side + 6] = 0;
+  outside[4 * g.side + 4] = 255;
+  ASSERT_TRUE(bicubic_height(g, h.data(), outside.data(), u, v, 0.25, out));
+  EXPECT_EQ(out, all);
+}
+
+// A kernel refactorised after a change of its weights or nugget keeps its off-diagonal entries
+// (factorise()): the factor is the one a fresh fit computes, to the bit; a change of length is not a
+// reweighting and is computed again.
+TEST(PatchSynthesis, KernelRefactorisedForNewWeightsIsTheFreshOne)
+{
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-1, 1);
+  std::vector<Weighted_sample> samples;
+  for(int k = 0; k < 60; ++k)
+    samples.push_back(Weighted_sample{float(U(rng)), float(U(rng)), float(0.1 * U(rng)), 1.f});
+  const auto fresh = [&](double length, double nugget, const std::vector<double>& w, bool wave) {
+    Kernel_heights kh;
+    kh.length = length;
+    kh.nugget = nugget;
+    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+    kh.w = w;
+    if(wave)
+    {
+      kh.wave_phase.push_back({{5., 2., 0.1, 0., -0.2}});
+      kh.wave_var.push_back(0.7);
+    }
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    EXPECT_TRUE(kh.factorise(llt));
+    return Eigen::MatrixXd(llt.matrixL());
+  };
+  for(bool wave : {false, true})
+  {
+    Kernel_heights kh;
+    kh.length = 0.3;
+    kh.nugget = 0.01;
+    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+    if(wave)
+    {
+      kh.wave_phase.push_back({{5., 2., 0.1, 0., -0.2}});
+      kh.wave_var.push_back(0.7);
+    }
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    ASSERT_TRUE(kh.factorise(llt));
+    EXPECT_TRUE(Eigen::MatrixXd(llt.matrixL()) == fresh(0.3, 0.01, kh.w, wave));
+    for(std::size_t k = 0; k < kh.w.size(); k += 3)
+      kh.w[k] = 0.25 + 0.01 * double(k);
+    kh.nugget = 0.05;
+    ASSERT_TRUE(kh.factorise(llt));
+    EXPECT_TRUE(Eigen::MatrixXd(llt.matrixL()) == fresh(0.3, 0.05, kh.w, wave)) << wave;
+    kh.length = 0.2;
+    ASSERT_TRUE(kh.factorise(llt));
+    EXPECT_TRUE(Eigen::MatrixXd(llt.matrixL()) == fresh(0.2, 0.05, kh.w, wave)) << wave;
+  }
+}
+
 TEST(HeightField, LocalLinearIsExactOnAPlaneAndBeatsTheMeanOnASparseSine)
 {
   Grid_geometry g;
@@ -1181,7 +1266,7 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
     by_samples.patch = by_fields.patch = 1;
     refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, by_samples);
     pattern_search_registration(by_fields, 0.1, 0.5, 0.003,
-                                [&](Oriented_match& t) { return field_difference(surface, 0.9, t); });
+                                [&](Oriented_match& t, double) { return field_difference(surface, 0.9, t); });
     auto error = [&](const Oriented_match& m) {
       // the displacement of a point at distance 0.5 from the centre, worst of the turn and the shift
       const double turn = std::atan2(m.g[2], m.g[0]) - 0.1;
@@ -1306,6 +1391,148 @@ TEST(SimilarSamples, QuerySampleDifferenceReadsTheQuerySamplesAgainstTheCandidat
   Oriented_match t = truth;
   t.patch = 1;
   EXPECT_FALSE(std::isfinite(query_sample_difference(ps, surface, 0, 0.05, t)));
+}
+
+// The comparisons that stop early (a registration's trial, a candidate's ranking) stop only where the
+// finished sums would exceed the bound: Difference_sums::above() never fires on differences whose
+// variance is within it, and fires early on ones far above it.
+TEST(SimilarSamples, DifferenceSumsStopOnlyWhereTheVarianceSurelyExceedsTheBound)
+{
+  std::mt19937 rng(9);
+  std::normal_distribution<double> G(0, 1);
+  int early = 0;
+  for(int trial = 0; trial < 400; ++trial)
+  {
+    const std::size_t n = 20 + rng() % 200;
+    const double offset = 0.5 * G(rng), scale = std::exp(G(rng) - 4.);
+    std::vector<double> d(n);
+    for(double& x : d)
+      x = offset + scale * G(rng);
+    Difference_sums all;
+    for(double x : d)
+      all.add(x);
+    double mean = 0;
+    const double variance = all.variance(1, mean);
+    const double bound = variance * std::exp(1.5 * G(rng));
+    Difference_sums part;
+    std::size_t stopped = n;
+    for(std::size_t k = 0; k < n && stopped == n; ++k)
+    {
+      part.add(d[k]);
+      if(part.above(bound, n))
+        stopped = k;
+    }
+    if(stopped < n)
+    {
+      EXPECT_GT(variance, bound) << trial;
+      early += stopped < n / 2;
+    }
+    EXPECT_FALSE(part.above(std::numeric_limits<double>::infinity(), n));
+  }
+  EXPECT_GT(early, 40);
+}
+
+// The bounded comparisons give the unbounded ones' results: registered_sample_difference() below its
+// bound is the same value and offset, above it infinite or above it; the registration's pattern search
+// with bounds ends where the one without them does, to the bit; best_orientation()'s branch-free sums are
+// those of a loop over the bins valid in both.
+TEST(SimilarSamples, BoundedComparisonsGiveTheUnboundedResults)
+{
+  const Oriented_match truth = registration_truth();
+  const Patch_set ps = registration_patches(bumps, truth, 50, 0.01, true, 7);
+  const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
+  for(std::uint32_t j : {1u, 2u})
+  {
+    Oriented_match m = truth;
+    m.patch = j;
+    Oriented_match a = m;
+    const double d = registered_sample_difference(ps, surface, 0, 0.9, a);
+    ASSERT_TRUE(std::isfinite(d));
+    for(double f : {0.3, 0.9, 0.999, 1.001, 1.5, 4.})
+    {
+      Oriented_match b = m;
+      const double e = registered_sample_difference(ps, surface, 0, 0.9, b, f * d);
+      if(f > 1)
+      {
+        EXPECT_EQ(e, d);
+        EXPECT_EQ(b.dh, a.dh);
+      }
+      else
+        EXPECT_TRUE(e == d || e > f * d) << f;
+      Oriented_match q = m, r = m;
+      const double x = query_sample_difference(ps, surface, 0, 0.9, q);
+      const double y = query_sample_difference(ps, surface, 0, 0.9, r, f * x, samples_within(ps, 0, 0.9));
+      EXPECT_TRUE(y == x || (f < 1 && y > f * x)) << f;
+    }
+    Oriented_match bounded = m, unbounded = m;
+    bounded.du = unbounded.du = truth.du + 0.05;
+    const double db = refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, bounded);
+    const double du = pattern_search_registration(unbounded, 0.1, 0.5, 0.003, [&](Oriented_match& t, double) {
+      return registered_sample_difference(ps, surface, 0, 0.9, t);
+    });
+    EXPECT_EQ(db, du);
+    EXPECT_EQ(bounded.g, unbounded.g);
+    EXPECT_EQ(bounded.du, unbounded.du);
+    EXPECT_EQ(bounded.dv, unbounded.dv);
+    EXPECT_EQ(bounded.dh, unbounded.dh);
+  }
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> U(-1, 1);
+  const int nb = 49;
+  for(int trial = 0; trial < 50; ++trial)
+  {
+    std::vector<float> values(16 * nb), b(nb);
+    std::vector<std::uint8_t> valid(16 * nb), vb(nb);
+    for(int k = 0; k < 16 * nb; ++k)
+    {
+      values[k] = U(rng);
+      valid[k] = rng() % 5 != 0;
+    }
+    for(int k = 0; k < nb; ++k)
+    {
+      b[k] = U(rng);
+      vb[k] = rng() % 4 != 0;
+    }
+    double best = std::numeric_limits<double>::infinity();
+    int best_o = -1;
+    bool best_f = false;
+    for(int o = 0; o < 16; ++o)
+      for(int f = 0; f < 2; ++f)
+      {
+        double sum = 0, sum2 = 0;
+        int count = 0;
+        for(int k = 0; k < nb; ++k)
+        {
+          const int kb = f ? nb - 1 - k : k;
+          if(valid[o * nb + k] && vb[kb])
+          {
+            const double x = double(values[o * nb + k]) - double(b[kb]);
+            sum += x;
+            sum2 += x * x;
+            ++count;
+          }
+        }
+        if(2 * count < nb || count == 0)
+          continue;
+        const double mean = sum / count, v = std::max(0., sum2 / count - mean * mean);
+        if(v < best)
+        {
+          best = v;
+          best_o = o;
+          best_f = f == 1;
+        }
+      }
+    int o = -1;
+    bool flipped = false;
+    double variance = 0;
+    ASSERT_EQ(best_orientation(values, valid, b.data(), vb.data(), nb, o, flipped, variance), std::isfinite(best));
+    if(std::isfinite(best))
+    {
+      EXPECT_EQ(variance, best);
+      EXPECT_EQ(o, best_o);
+      EXPECT_EQ(flipped, best_f);
+    }
+  }
 }
 
 namespace {

@@ -19,6 +19,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -75,10 +76,15 @@ inline bool bicubic_height(const Grid_geometry& grid, const float* h, const std:
   if(fi >= 1 && fj >= 1 && fi < m - 2 && fj < m - 2)
   {
     const int i0 = static_cast<int>(fi), j0 = static_cast<int>(fj);
+    // the 4 x 4 bins valid: no zero byte in any of their rows, each read as one 32-bit word (the
+    // projection's and the merge's most frequent test)
     bool all_valid = true;
     for(int di = -1; di <= 2 && all_valid; ++di)
-      for(int dj = -1; dj <= 2 && all_valid; ++dj)
-        all_valid = valid[(i0 + di) * m + j0 + dj] != 0;
+    {
+      std::uint32_t row;
+      std::memcpy(&row, valid + (i0 + di) * m + j0 - 1, 4);
+      all_valid = ((row - 0x01010101u) & ~row & 0x80808080u) == 0;
+    }
     if(all_valid)
     {
       auto weights = [](double t, double* w) {
@@ -403,6 +409,14 @@ struct Kernel_heights
   }
   Eigen::MatrixXd K;
   Eigen::VectorXd alpha;
+  /// what `K`'s off-diagonal entries were computed for (factorise()), and the waves' part of its diagonal
+  struct Built
+  {
+    std::vector<double> u, v, wave_diagonal;
+    double length = -1, aspect = 1, gu = 1, gv = 0;
+    std::vector<std::array<double, 5>> phase;
+    std::vector<double> var;
+  } built;
 
   /// the gathered samples from this index on are those within the leave-one-out radius of gather()
   std::size_t loo_first = 0;
@@ -456,12 +470,32 @@ struct Kernel_heights
       }
   }
 
-  /// Factorises the kernel matrix of the gathered samples; false if it fails or fewer than 3.
+  /// Factorises the kernel matrix of the gathered samples; false if it fails or fewer than 3. Where only
+  /// the weights or the nugget changed since the last call (a robust reweighting, another nugget), the
+  /// kernel's off-diagonal entries are kept and its diagonal alone computed again: the same matrix, to
+  /// the bit, without its m^2 / 2 exponentials.
   bool factorise(Eigen::LLT<Eigen::MatrixXd>& llt)
   {
     const std::size_t m = u.size();
     if(m < 3)
       return false;
+    const std::size_t nw = wave_phase.size();
+    const bool same = K.rows() == static_cast<Eigen::Index>(m) && built.u == u && built.v == v &&
+                      built.length == length && built.aspect == aspect && built.gu == gu && built.gv == gv &&
+                      built.phase == wave_phase && built.var == wave_var;
+    if(same)
+    {
+      if(nw > 0)
+        wave_cosines();
+      for(std::size_t a = 0; a < m; ++a)
+      {
+        K(a, a) = 1. + nugget / w[a];
+        if(nw > 0)
+          K(a, a) += built.wave_diagonal[a];
+      }
+      llt.compute(K);
+      return llt.info() == Eigen::Success;
+    }
     K.resize(m, m);
     for(std::size_t a = 0; a < m; ++a)
     {
@@ -469,7 +503,7 @@ struct Kernel_heights
       for(std::size_t b = 0; b < a; ++b)
         K(a, b) = K(b, a) = std::exp(-0.5 * scaled_distance2(u[a] - u[b], v[a] - v[b]));
     }
-    const std::size_t nw = wave_phase.size();
+    built.wave_diagonal.assign(nw > 0 ? m : 0, 0.);
     if(nw > 0)
     {
       wave_cosines();
@@ -486,8 +520,18 @@ struct Kernel_heights
           K(a, b) += s;
           if(b != a)
             K(b, a) += s;
+          else
+            built.wave_diagonal[a] = s;
         }
     }
+    built.u = u;
+    built.v = v;
+    built.length = length;
+    built.aspect = aspect;
+    built.gu = gu;
+    built.gv = gv;
+    built.phase = wave_phase;
+    built.var = wave_var;
     llt.compute(K);
     return llt.info() == Eigen::Success;
   }

@@ -23,6 +23,8 @@
 //    query's fine field (the kernel as chosen by stage 4, without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
 // first one merged.
+// The ranking and the registration's trials stop a comparison once it surely cannot win (its variance
+// must exceed the best kept so far, Difference_sums::above()): the same matches, to the bit, in less time.
 // Merging samples, not fields: the fields of similar patches share their errors (a bias of the fit),
 // the samples do not (multi-frame super-resolution's shift-and-add, on the samples).
 
@@ -172,32 +174,66 @@ void oriented_readings(const Height& height, const Grid_geometry& grid, std::vec
   }
 }
 
-/// The best orientation of descriptor `b` (the candidate read at the bin centres) against the query's
-/// oriented readings: the variance of the difference over the bins valid in both (at least half of
-/// them), minimised over the 16 orientations and the half turn. False when no orientation overlaps.
-inline bool best_orientation(const std::vector<float>& values, const std::vector<std::uint8_t>& valid, const float* b,
-                             const std::uint8_t* vb, int nb, int& orientation, bool& flipped, double& variance)
+/// The readings of oriented_readings() bin by bin, for best_orientation(): `values[k * 16 + o]` is
+/// `values[o * nb + k]` of those, as a double, and `valid[k * 16 + o]` 1 where it is valid, 0 elsewhere.
+struct Bin_major_readings
 {
+  int nb = 0;
+  std::vector<double> values, valid;
+};
+
+inline void bin_major_readings(const std::vector<float>& values, const std::vector<std::uint8_t>& valid, int nb,
+                               Bin_major_readings& out)
+{
+  out.nb = nb;
+  out.values.resize(16 * nb);
+  out.valid.resize(16 * nb);
+  for(int o = 0; o < 16; ++o)
+    for(int k = 0; k < nb; ++k)
+    {
+      out.values[k * 16 + o] = values[o * nb + k];
+      out.valid[k * 16 + o] = valid[o * nb + k] ? 1. : 0.;
+    }
+}
+
+/// The best orientation of descriptor `b` (the candidate read at the bin centres, valid in `vb`) against
+/// the query's oriented readings `q`: the variance of the difference over the bins valid in both (at
+/// least half of them), minimised over the 16 orientations and the half turn. False when no orientation
+/// overlaps. The 32 comparisons are summed side by side, an invalid bin adding zeros, so that the inner
+/// loop has no branch and runs on vectors: the sums are those of a loop that skips the invalid bins, to
+/// the bit (the merge's most frequent comparison, 2048 candidates a patch).
+inline bool best_orientation(const Bin_major_readings& q, const float* b, const std::uint8_t* vb, int& orientation,
+                             bool& flipped, double& variance)
+{
+  const int nb = q.nb;
+  double sum[2][16] = {}, sum2[2][16] = {}, count[2][16] = {};
+  for(int k = 0; k < nb; ++k)
+  {
+    const double* qv = q.values.data() + 16 * k;
+    const double* qm = q.valid.data() + 16 * k;
+    for(int f = 0; f < 2; ++f)
+    {
+      const int kb = f ? nb - 1 - k : k;
+      const double bk = b[kb], mb = vb[kb] ? 1. : 0.;
+      double *s = sum[f], *s2 = sum2[f], *c = count[f];
+      for(int o = 0; o < 16; ++o)
+      {
+        const double m = qm[o] * mb;
+        const double d = (qv[o] - bk) * m;
+        s[o] += d;
+        s2[o] += d * d;
+        c[o] += m;
+      }
+    }
+  }
   variance = std::numeric_limits<double>::infinity();
   for(int o = 0; o < 16; ++o)
     for(int f = 0; f < 2; ++f)
     {
-      double sum = 0, sum2 = 0;
-      int count = 0;
-      for(int k = 0; k < nb; ++k)
-      {
-        const int kb = f ? nb - 1 - k : k;
-        if(valid[o * nb + k] && vb[kb])
-        {
-          const double d = double(values[o * nb + k]) - double(b[kb]);
-          sum += d;
-          sum2 += d * d;
-          ++count;
-        }
-      }
-      if(2 * count < nb || count == 0)
+      const int n = static_cast<int>(count[f][o]);
+      if(2 * n < nb || n == 0)
         continue;
-      const double mean = sum / count, v = std::max(0., sum2 / count - mean * mean);
+      const double mean = sum[f][o] / n, v = std::max(0., sum2[f][o] / n - mean * mean);
       if(v < variance)
       {
         variance = v;
@@ -208,12 +244,68 @@ inline bool best_orientation(const std::vector<float>& values, const std::vector
   return std::isfinite(variance);
 }
 
-/// Adds to `sum`, `sum2` and `count` the differences between patch `query`'s own samples within `radius`
-/// of its centre and the fine field of the similar patch `m.patch` where `m` unlifts them (those that
-/// fall outside it are skipped).
-inline void add_query_sample_differences(const Patch_set& patches, const Super_resolved_surface& surface,
-                                         std::size_t query, double radius, const Oriented_match& m, double& sum,
-                                         double& sum2, std::size_t& count)
+/// best_orientation() on the readings `values` and `valid` of oriented_readings().
+inline bool best_orientation(const std::vector<float>& values, const std::vector<std::uint8_t>& valid, const float* b,
+                             const std::uint8_t* vb, int nb, int& orientation, bool& flipped, double& variance)
+{
+  Bin_major_readings q;
+  bin_major_readings(values, valid, nb, q);
+  return best_orientation(q, b, vb, orientation, flipped, variance);
+}
+
+/// Sums of height differences, and whether their variance must exceed a bound before they are all in.
+struct Difference_sums
+{
+  double sum = 0, sum2 = 0;
+  std::size_t count = 0;
+
+  void add(double d)
+  {
+    sum += d;
+    sum2 += d * d;
+    ++count;
+  }
+  /// Whether the variance of all the differences, at most `most` of which these are, is surely above
+  /// `bound`: the squared deviations of these from their mean are at most those of all from theirs. The
+  /// margins, far above the sums' rounding, keep the verdict one that the finished sums would give.
+  bool above(double bound, std::size_t most) const
+  {
+    if(!(bound < std::numeric_limits<double>::infinity()) || count < 2)
+      return false;
+    const double deviations = sum2 - sum * sum / double(count);
+    return deviations - 1e-9 * sum2 > double(most) * bound * (1. + 1e-6);
+  }
+  /// the variance, infinite with fewer than `least` differences; `mean` is set where it is finite
+  double variance(std::size_t least, double& mean) const
+  {
+    if(count < least)
+      return std::numeric_limits<double>::infinity();
+    mean = sum / double(count);
+    return std::max(0., sum2 / double(count) - mean * mean);
+  }
+};
+
+/// how many of patch `i`'s samples lie within `radius` of its centre
+inline std::size_t samples_within(const Patch_set& patches, std::size_t i, double radius)
+{
+  const double r2 = radius * radius;
+  std::size_t count = 0;
+  for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
+  {
+    const Patch_point& s = patches.samples[k];
+    count += double(s.u) * s.u + double(s.v) * s.v <= r2;
+  }
+  return count;
+}
+
+/// Adds to `sums` the differences between patch `query`'s own samples within `radius` of its centre and
+/// the fine field of the similar patch `m.patch` where `m` unlifts them (those that fall outside it are
+/// skipped). Stops, returning false, where the variance of the differences, at most `most` in all, is
+/// surely above `bound` (Difference_sums::above()).
+inline bool add_query_sample_differences(const Patch_set& patches, const Super_resolved_surface& surface,
+                                         std::size_t query, double radius, const Oriented_match& m,
+                                         Difference_sums& sums, double bound = std::numeric_limits<double>::infinity(),
+                                         std::size_t most = 0)
 {
   const double r2 = radius * radius;
   for(std::size_t k = patches.sample_offset[query]; k < patches.sample_offset[query + 1]; ++k)
@@ -225,11 +317,11 @@ inline void add_query_sample_differences(const Patch_set& patches, const Super_r
     m.unlift(s.u, s.v, su, sv);
     if(!surface.interpolate(m.patch, su, sv, H))
       continue;
-    const double d = s.h - H;
-    sum += d;
-    sum2 += d * d;
-    ++count;
+    sums.add(s.h - H);
+    if((sums.count & 7) == 0 && sums.above(bound, most))
+      return false;
   }
+  return true;
 }
 
 /// The registration's cost of the similar patch lifted by `m` onto patch `query` (of `patches`, fine
@@ -238,13 +330,27 @@ inline void add_query_sample_differences(const Patch_set& patches, const Super_r
 /// patch's fine field where they fall (the unlift), over the samples within `radius` of the query's
 /// centre; `m.dh` is set to their mean (the height offset). Samples, not a second field: a fine field
 /// errs most between its samples, and two fields compared bin by bin add both errors; a sample carries
-/// its noise only. Infinite with fewer than 10 such samples or none of the similar patch's.
+/// its noise only. Infinite with fewer than 10 such samples or none of the similar patch's. Infinite
+/// too, the sums left unfinished, where the cost is surely above `bound` (a registration's trial that
+/// cannot win).
 inline double registered_sample_difference(const Patch_set& patches, const Super_resolved_surface& surface,
-                                           std::size_t query, double radius, Oriented_match& m)
+                                           std::size_t query, double radius, Oriented_match& m,
+                                           double bound = std::numeric_limits<double>::infinity())
 {
-  double sum = 0, sum2 = 0;
-  std::size_t count = 0, lent = 0;
+  constexpr double infinity = std::numeric_limits<double>::infinity();
+  Difference_sums sums;
   const double r2 = radius * radius;
+  std::size_t most = 0;
+  if(bound < infinity)
+  {
+    most = samples_within(patches, query, radius);
+    for(std::size_t k = patches.sample_offset[m.patch]; k < patches.sample_offset[m.patch + 1]; ++k)
+    {
+      double lu, lv;
+      m.lift(patches.samples[k].u, patches.samples[k].v, lu, lv);
+      most += lu * lu + lv * lv <= r2;
+    }
+  }
   for(std::size_t k = patches.sample_offset[m.patch]; k < patches.sample_offset[m.patch + 1]; ++k)
   {
     const Patch_point& s = patches.samples[k];
@@ -252,42 +358,46 @@ inline double registered_sample_difference(const Patch_set& patches, const Super
     m.lift(s.u, s.v, lu, lv);
     if(lu * lu + lv * lv > r2 || !surface.interpolate(query, lu, lv, H))
       continue;
-    const double d = H - s.h;
-    sum += d;
-    sum2 += d * d;
-    ++lent;
+    sums.add(H - s.h);
+    if((sums.count & 7) == 0 && sums.above(bound, most))
+      return infinity;
   }
-  add_query_sample_differences(patches, surface, query, radius, m, sum, sum2, count);
-  count += lent;
-  if(count < 10 || lent == 0)
-    return std::numeric_limits<double>::infinity();
-  const double mean = sum / double(count);
-  m.dh = mean;
-  return std::max(0., sum2 / double(count) - mean * mean);
+  const std::size_t lent = sums.count;
+  if(!add_query_sample_differences(patches, surface, query, radius, m, sums, bound, most) || lent == 0)
+    return infinity;
+  double mean = 0;
+  const double variance = sums.variance(10, mean);
+  if(std::isfinite(variance))
+    m.dh = mean;
+  return variance;
 }
 
 /// The cost of the similar patch `m.patch` in the orientation and shift of `m` measured by patch `query`'s
 /// own samples alone: the variance of their differences from the similar patch's fine field where `m`
 /// unlifts them, within `radius` of the query's centre (add_query_sample_differences()); `m.dh` is set to
-/// their mean. Infinite with fewer than 10 such samples. The ranking's comparison: the query's samples
-/// are the only data that are the query's own (its field is fitted on them; a similar patch's samples
-/// add that patch's sampling to the query's field's errors between its samples).
+/// their mean. Infinite with fewer than 10 such samples, or, the sums left unfinished, where it is surely
+/// above `bound` (given `most`, the query's samples within `radius`, samples_within()). The ranking's
+/// comparison: the query's samples are the only data that are the query's own (its field is fitted on
+/// them; a similar patch's samples add that patch's sampling to the query's field's errors between its
+/// samples).
 inline double query_sample_difference(const Patch_set& patches, const Super_resolved_surface& surface,
-                                      std::size_t query, double radius, Oriented_match& m)
+                                      std::size_t query, double radius, Oriented_match& m,
+                                      double bound = std::numeric_limits<double>::infinity(), std::size_t most = 0)
 {
-  double sum = 0, sum2 = 0;
-  std::size_t count = 0;
-  add_query_sample_differences(patches, surface, query, radius, m, sum, sum2, count);
-  if(count < 10)
+  Difference_sums sums;
+  if(!add_query_sample_differences(patches, surface, query, radius, m, sums, bound, most))
     return std::numeric_limits<double>::infinity();
-  const double mean = sum / double(count);
-  m.dh = mean;
-  return std::max(0., sum2 / double(count) - mean * mean);
+  double mean = 0;
+  const double variance = sums.variance(10, mean);
+  if(std::isfinite(variance))
+    m.dh = mean;
+  return variance;
 }
 
 /// Refines the registration of `m`: a turn within the orientations' step (pi / 8) and a shift within
-/// half a low-resolution bin `step`, by a pattern search on `difference(t)`, the registration's cost of
-/// the trial match `t` (which sets `t.dh`, the height offset being free), its steps halved from
+/// half a low-resolution bin `step`, by a pattern search on `difference(t, bound)`, the registration's cost
+/// of the trial match `t` (which sets `t.dh`, the height offset being free), or any value above `bound`
+/// where it is surely above it (the best cost so far, which a trial must beat), its steps halved from
 /// `first_scale` to `last_scale` of those ranges (a search stopped at a scale goes on from the next).
 /// Returns the refined difference; infinite, `m` unchanged, where it is infinite at the start.
 template <typename Difference>
@@ -302,15 +412,15 @@ double pattern_search_registration(Oriented_match& m, double step, double first_
                                  -g0[1] * s + g0[3] * c};
   };
   double p[3] = {0., m.du, m.dv};
-  auto cost = [&](const double* q) {
+  auto cost = [&](const double* q, double bound) {
     Oriented_match t = m;
     t.g = turned(q[0]);
     t.du = q[1];
     t.dv = q[2];
-    const double e = difference(t);
+    const double e = difference(t, bound);
     return std::make_pair(e, t.dh);
   };
-  std::pair<double, double> best = cost(p);
+  std::pair<double, double> best = cost(p, std::numeric_limits<double>::infinity());
   if(!std::isfinite(best.first))
     return best.first; // too little overlap where it starts: not ranked
   for(double scale = first_scale; scale > last_scale; scale *= 0.5)
@@ -324,7 +434,7 @@ double pattern_search_registration(Oriented_match& m, double step, double first_
         {
           double q[3] = {p[0], p[1], p[2]};
           q[k] += sign * steps[k];
-          const std::pair<double, double> e = cost(q);
+          const std::pair<double, double> e = cost(q, best.first);
           if(e.first < best.first)
           {
             best = e;
@@ -349,8 +459,8 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
                                     double radius, double step, Oriented_match& m, double first_scale = 0.5,
                                     double last_scale = 0.003)
 {
-  return pattern_search_registration(m, step, first_scale, last_scale, [&](Oriented_match& t) {
-    return registered_sample_difference(patches, surface, query, radius, t);
+  return pattern_search_registration(m, step, first_scale, last_scale, [&](Oriented_match& t, double bound) {
+    return registered_sample_difference(patches, surface, query, radius, t, bound);
   });
 }
 
@@ -380,13 +490,28 @@ inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_
     keep(kept);
     return;
   }
-  if(found.size() > ranked)
-    keep(ranked);
+  keep(ranked); // by the low-resolution distance, so that the bound below soon tightens
+  // the `kept` smallest differences so far (a max-heap): a candidate surely above the largest of them
+  // cannot be kept, and its comparison stops there (query_sample_difference()'s bound)
+  const std::size_t most = samples_within(patches, query, radius);
+  std::vector<double> best;
+  best.reserve(kept + 1);
   for(Oriented_match& m : found)
   {
     m.du = m.dv = 0;
-    const double d = query_sample_difference(patches, surface, query, radius, m);
+    const double bound = best.size() == kept ? best.front() : std::numeric_limits<double>::infinity();
+    const double d = query_sample_difference(patches, surface, query, radius, m, bound, most);
     m.distance = std::isfinite(d) ? std::sqrt(d) : 1e30;
+    if(kept > 0 && std::isfinite(d) && (best.size() < kept || d < best.front()))
+    {
+      best.push_back(d);
+      std::push_heap(best.begin(), best.end());
+      if(best.size() > kept)
+      {
+        std::pop_heap(best.begin(), best.end());
+        best.pop_back();
+      }
+    }
   }
   keep(kept);
 }
@@ -564,6 +689,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   {
     std::vector<float> values;
     std::vector<std::uint8_t> valid;
+    Bin_major_readings readings;
     std::vector<Oriented_match> found;
     std::vector<Weighted_sample> samples;
     std::vector<std::uint32_t> near;
@@ -581,6 +707,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
     Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
     oriented_readings(field(i), lg, w.values, w.valid);
+    bin_major_readings(w.values, w.valid, nb, w.readings);
     w.found.clear();
     std::size_t compared = 0;
     for(auto it = search.begin(); it != search.end() && compared < sp.candidates; ++it)
@@ -592,8 +719,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       int o = 0;
       bool flipped = false;
       double variance = 0;
-      if(!best_orientation(w.values, w.valid, coarse.data() + j * nb, coarse_valid.data() + j * nb, nb, o, flipped,
-                           variance))
+      if(!best_orientation(w.readings, coarse.data() + j * nb, coarse_valid.data() + j * nb, o, flipped, variance))
         continue;
       Oriented_match m;
       m.patch = j;
