@@ -52,9 +52,11 @@ cmake -S . -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=
   { tail -n 50 "$log"; exit 1; }
 grep -q "$dir/cgal/usr/include" "$dir/build/CMakeFiles/psr_support.dir/flags.make" ||
   { echo "cgal6: the build does not use the downloaded CGAL headers"; exit 1; }
-# the library (psr_support), the public header through the stage tests and the example; not the tool, run
-# by the Debian 12 build only, nor the evaluation harness's tests (test_evaluation)
-cmake --build "$dir/build" -j "$(nproc)" --target test_stages test_end_to_end super_resolve_example generate_shape \
+# the library (psr_support), the public header through the stage tests and the example; not the tool, nor
+# test_end_to_end (the interface, robustness and end-to-end tests), nor the evaluation harness's tests,
+# run by the Debian 12 build only: they drive the same stages through the public header that the example
+# compiles here, and building and running them took 500 of this script's 1,064 s in session 29's CI
+cmake --build "$dir/build" -j "$(nproc)" --target test_stages super_resolve_example generate_shape \
   >> "$log" 2>&1 || { grep -E "error" "$log" | head -n 30; exit 1; }
 
 # With CGAL >= 6.1 the test of CGAL::poisson_eliminate must run, not be skipped
@@ -65,7 +67,9 @@ if [ -f "$dir/cgal/usr/include/CGAL/poisson_eliminate.h" ]; then
   grep "nearest-neighbour" "$dir/poisson.log"
 fi
 cd "$dir/build"
-# the stage, interface, robustness, example and corpus tests; the long end-to-end comparisons, the memory
-# measurements and the tool's test run the same code as in the Debian 12 build (scripts/test.sh), and
-# leaving them out here keeps CI under the time it is given (test_evaluation is not built here)
-ctest --output-on-failure -j 2 --timeout 600 -E "EndToEnd|TexturedTorus|PeakMemory|^tool$|test_evaluation_NOT_BUILT"
+# the stage tests and the example; the longest stage comparisons (the merge's runs), the end-to-end
+# comparisons, the memory measurements and the tool's test run the same code as in the Debian 12 build
+# (scripts/test.sh), and leaving them out here keeps CI under the time it is given (test_end_to_end and
+# test_evaluation are not built here)
+ctest --output-on-failure -j 2 --timeout 600 \
+  -E "EndToEnd|TexturedTorus|PeakMemory|^tool$|_NOT_BUILT|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh"
