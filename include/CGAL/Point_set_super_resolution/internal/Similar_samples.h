@@ -275,7 +275,8 @@ struct Difference_sums
     const double deviations = sum2 - sum * sum / double(count);
     return deviations - 1e-9 * sum2 > double(most) * bound * (1. + 1e-6);
   }
-  /// the variance, infinite with fewer than `least` differences; `mean` is set where it is finite
+  /// the variance, infinite with fewer than `least` differences; `mean` is set where it is finite (and
+  /// left as it was elsewhere)
   double variance(std::size_t least, double& mean) const
   {
     if(count < least)
@@ -332,10 +333,11 @@ inline bool add_query_sample_differences(const Patch_set& patches, const Super_r
 /// errs most between its samples, and two fields compared bin by bin add both errors; a sample carries
 /// its noise only. Infinite with fewer than 10 such samples or none of the similar patch's. Infinite
 /// too, the sums left unfinished, where the cost is surely above `bound` (a registration's trial that
-/// cannot win).
+/// cannot win); `query_within`, samples_within() of the query, is counted here unless given.
 inline double registered_sample_difference(const Patch_set& patches, const Super_resolved_surface& surface,
                                            std::size_t query, double radius, Oriented_match& m,
-                                           double bound = std::numeric_limits<double>::infinity())
+                                           double bound = std::numeric_limits<double>::infinity(),
+                                           std::size_t query_within = std::numeric_limits<std::size_t>::max())
 {
   constexpr double infinity = std::numeric_limits<double>::infinity();
   Difference_sums sums;
@@ -343,7 +345,8 @@ inline double registered_sample_difference(const Patch_set& patches, const Super
   std::size_t most = 0;
   if(bound < infinity)
   {
-    most = samples_within(patches, query, radius);
+    most =
+        query_within != std::numeric_limits<std::size_t>::max() ? query_within : samples_within(patches, query, radius);
     for(std::size_t k = patches.sample_offset[m.patch]; k < patches.sample_offset[m.patch + 1]; ++k)
     {
       double lu, lv;
@@ -365,11 +368,7 @@ inline double registered_sample_difference(const Patch_set& patches, const Super
   const std::size_t lent = sums.count;
   if(!add_query_sample_differences(patches, surface, query, radius, m, sums, bound, most) || lent == 0)
     return infinity;
-  double mean = 0;
-  const double variance = sums.variance(10, mean);
-  if(std::isfinite(variance))
-    m.dh = mean;
-  return variance;
+  return sums.variance(10, m.dh);
 }
 
 /// The cost of the similar patch `m.patch` in the orientation and shift of `m` measured by patch `query`'s
@@ -387,11 +386,7 @@ inline double query_sample_difference(const Patch_set& patches, const Super_reso
   Difference_sums sums;
   if(!add_query_sample_differences(patches, surface, query, radius, m, sums, bound, most))
     return std::numeric_limits<double>::infinity();
-  double mean = 0;
-  const double variance = sums.variance(10, mean);
-  if(std::isfinite(variance))
-    m.dh = mean;
-  return variance;
+  return sums.variance(10, m.dh);
 }
 
 /// Refines the registration of `m`: a turn within the orientations' step (pi / 8) and a shift within
@@ -459,8 +454,9 @@ inline double refine_on_fine_fields(const Patch_set& patches, const Super_resolv
                                     double radius, double step, Oriented_match& m, double first_scale = 0.5,
                                     double last_scale = 0.003)
 {
+  const std::size_t query_within = samples_within(patches, query, radius); // the same for every trial
   return pattern_search_registration(m, step, first_scale, last_scale, [&](Oriented_match& t, double bound) {
-    return registered_sample_difference(patches, surface, query, radius, t, bound);
+    return registered_sample_difference(patches, surface, query, radius, t, bound, query_within);
   });
 }
 
