@@ -59,7 +59,7 @@ int main(int argc, char** argv)
     psr::check_writable(output); // before the work, not after it
     psr::Read_result in = psr::read_point_set(input);
     if(in.points.empty())
-      throw psr::File_error("'" + input + "' holds no point");
+      throw psr::File_error(psr::no_point_message(in, input));
     if(!quiet)
       std::cout << "read " << in.points.size() << " points from " << input
                 << (in.has_normals ? " (with normals)" : " (no normals)") << "\n";

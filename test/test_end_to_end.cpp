@@ -317,7 +317,11 @@ TEST(Fuzz, CorpusFilesAreReadOrRefusedAsDocumented)
                                     {"xyz/scaled_1e-6.xyz", 60, true, 0},
                                     {"xyz/scaled_1e6.xyz", 60, true, 0},
                                     {"xyz/outliers.xyz", 63, true, 0},
-                                    {"xyz/garbage.xyz", 41, true, 5},
+                                    // two 3-column lines among the 6-column ones: every point, no normals
+                                    {"xyz/garbage.xyz", 43, false, 3},
+                                    {"xyz/colours.xyz", 60, false, 0}, // columns 4 to 6 are colours
+                                    {"xyz/mixed_columns.xyz", 60, false, 0},
+                                    {"xyz/bom.xyz", 60, true, 0},
                                     {"ply/ascii.ply", 40, true, 0},
                                     {"ply/no_normals.ply", 40, false, 0},
                                     {"ply/extra_properties.ply", 40, true, 0},
@@ -326,10 +330,17 @@ TEST(Fuzz, CorpusFilesAreReadOrRefusedAsDocumented)
                                     {"ply/binary_truncated.ply", -1, false, 0},
                                     {"ply/huge_count.ply", -1, false, 0},
                                     {"ply/bad_header.ply", -1, false, 0},
+                                    {"ply/extra_token.ply", -1, false, 0},   // one vertex line too long
+                                    {"ply/more_vertices.ply", -1, false, 0}, // more than the header says
+                                    {"ply/binary_more_vertices.ply", -1, false, 0},
                                     {"off/points.off", 30, false, 0},
                                     {"off/mesh.off", 4, false, 0},
                                     {"off/truncated.off", -1, false, 0},
-                                    {"off/huge_count.off", -1, false, 0}};
+                                    {"off/huge_count.off", -1, false, 0},
+                                    {"off/coff.off", 60, false, 0},
+                                    {"off/noff.off", 60, true, 0},
+                                    {"off/one_line.off", 60, false, 0},
+                                    {"off/4off.off", -1, false, 0}};
   for(const Expected& e : cases)
   {
     SCOPED_TRACE(e.file);
@@ -343,6 +354,30 @@ TEST(Fuzz, CorpusFilesAreReadOrRefusedAsDocumented)
     EXPECT_EQ(r.has_normals, e.normals);
     EXPECT_EQ(r.skipped_lines, e.skipped);
   }
+  // what the reader did in place of the file's columns is said
+  for(const char* f : {"xyz/garbage.xyz", "xyz/colours.xyz", "xyz/mixed_columns.xyz"})
+    EXPECT_EQ(psr::read_point_set(corpus + f).warnings.size(), 1u) << f;
+  EXPECT_TRUE(psr::read_point_set(corpus + "xyz/sphere.xyz").warnings.empty());
+  // the points of a NOFF file are those of its .xyz, with their normals
+  const psr::Read_result noff = psr::read_point_set(corpus + "off/noff.off");
+  const psr::Read_result xyz = psr::read_point_set(corpus + "xyz/sphere.xyz");
+  ASSERT_EQ(noff.points.size(), xyz.points.size());
+  for(std::size_t i = 0; i < xyz.points.size(); ++i)
+  {
+    EXPECT_EQ(noff.points[i].p, xyz.points[i].p);
+    EXPECT_EQ(noff.points[i].n, xyz.points[i].n);
+  }
+  // refusals name the line
+  std::string refusal;
+  try
+  {
+    psr::read_point_set(corpus + "ply/extra_token.ply");
+  }
+  catch(const psr::File_error& e)
+  {
+    refusal = e.what();
+  }
+  EXPECT_NE(refusal.find("line 21 holds 7 numbers"), std::string::npos) << refusal;
 }
 
 // The tool's path on each .xyz of the corpus: refused with a documented error, or points on the unit

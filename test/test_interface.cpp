@@ -112,6 +112,40 @@ TEST(Interface, InputsWithoutASurfaceAreRefused)
   EXPECT_INVALID_INPUT(run(bumpy_sphere(2000, 4), PSR::parameters::patch_radius(1e-6).point_map(pm).normal_map(nm)));
 }
 
+// The reason given is the input's: distinct points at extreme scales are not "identical", a patch larger
+// than the object is said to be so, and a tiny radius is printed with its digits (not "0.000000").
+TEST(Interface, RefusalsSayTheReasonWithItsFigures)
+{
+  const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
+  const auto message = [](auto&& f) {
+    try
+    {
+      f();
+    }
+    catch(const PSR::Invalid_input& e)
+    {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  const std::vector<PN> sphere = bumpy_sphere(300, 5);
+  for(double scale : {1e305, 1e-310, 1e40, 1e-50})
+  {
+    std::vector<PN> scaled;
+    for(const PN& p : sphere)
+      scaled.emplace_back(CGAL::ORIGIN + scale * (p.first - CGAL::ORIGIN), p.second);
+    const std::string m = message([&] { run(scaled, np); });
+    EXPECT_NE(m.find("the points span"), std::string::npos) << scale << ": " << m;
+    EXPECT_NE(m.find("rescale"), std::string::npos) << scale << ": " << m;
+  }
+  const std::string large =
+      message([&] { run(sphere, PSR::parameters::patch_radius(50.).point_map(pm).normal_map(nm)); });
+  EXPECT_NE(large.find("larger than the point set"), std::string::npos) << large;
+  const std::string tiny =
+      message([&] { run(sphere, PSR::parameters::patch_radius(1e-9).point_map(pm).normal_map(nm)); });
+  EXPECT_NE(tiny.find("(1e-09)"), std::string::npos) << tiny;
+}
+
 TEST(Interface, ReportAndOrientedOutput)
 {
   const auto in = bumpy_sphere(1500, 5);

@@ -76,6 +76,18 @@ check "two objects with random-sign normals: both oriented outwards ($f0, $f1)" 
 out=$("$tool" "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
 check "skips garbage lines with a warning and drops non-finite points" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'skipped 2 unreadable lines' && echo \"\$out\" | grep -q 'ignored 1 points'"
 
+# columns 4 to 6 holding colours are not normals: ignored, the normals estimated, and said
+awk 'BEGIN { srand(5) } { print $1, $2, $3, int(rand() * 256), int(rand() * 256), int(rand() * 256) }' "$dir/in.xyz" > "$dir/colours.xyz"
+out=$("$tool" "$dir/colours.xyz" -o "$dir/colours_out.xyz" 2>&1); rc=$?
+check "colour columns are not read as normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'colours, not normals' && echo \"\$out\" | grep -q 'estimated normals'"
+# an .off with normals (NOFF), its counts on the keyword's line: read with them
+{ echo "NOFF $n_in 0 0"; cat "$dir/in.xyz"; } > "$dir/in.off"
+out=$("$tool" "$dir/in.off" -o "$dir/off_out.xyz" 2>&1); rc=$?
+check "reads a NOFF file with its normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'with normals'"
+printf '1 2 3 4\n5 6 7 8\n' > "$dir/four.xyz"
+err=$("$tool" "$dir/four.xyz" -o "$dir/e0.xyz" 2>&1)
+check "a file of unreadable lines says why ($err)" "echo \"\$err\" | grep -q 'its 2 data lines are unreadable (the first, line 1: 4 numbers'"
+
 expect_error() { # description, expected exit code, args...
   local d=$1 code=$2; shift 2
   local err; err=$("$tool" "$@" 2>&1 >/dev/null); local rc=$?
@@ -86,6 +98,8 @@ expect_error "directory as input" 1 "$dir" -o "$dir/e2.xyz"
 expect_error "unknown option" 2 "$dir/in.xyz" -o "$dir/e3.xyz" --bogus
 expect_error "bad option value" 2 "$dir/in.xyz" -o "$dir/e4.xyz" --lr-bins zero
 expect_error "zero bins" 2 "$dir/in.xyz" -o "$dir/e4b.xyz" --sr-bins 0
+expect_error "a patch radius of 0" 2 "$dir/in.xyz" -o "$dir/e4c.xyz" --patch-radius 0
+expect_error "a patch radius larger than the object" 1 "$dir/in.xyz" -o "$dir/e4d.xyz" --patch-radius 50
 expect_error "unknown output format" 2 "$dir/in.xyz" -o "$dir/e5.obj"
 expect_error "no output" 2 "$dir/in.xyz"
 expect_error "unwritable output" 1 "$dir/in.xyz" -o "/nonexistent-dir/e6.xyz"

@@ -24,6 +24,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <iterator>
 #include <limits>
@@ -99,23 +100,50 @@ inline void check_settings(const Settings& s)
     throw Invalid_parameter("number_of_threads", "must be positive (or 0 for all available)");
 }
 
-/// Refuses point sets that span less than a surface: too few, identical or collinear points.
+/// `x` with its six significant digits, for messages (a scan may be in metres or in micrometres).
+inline std::string significant(double x)
+{
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.6g", x);
+  return buffer;
+}
+
+/// Refuses point sets that span less than a surface: too few, identical or collinear points, or
+/// coordinates at a scale the fits' powers of distances leave double precision at (spans over 1e30 or
+/// under 1e-30: a 2,000-point torus is fitted at every scale from 1e-40 to 1e30 and at neither 1e-50 nor 1e40).
 inline void check_spread(const std::vector<Vec3>& points)
 {
   if(points.size() < 10)
     throw Invalid_input("at least 10 points with finite coordinates and normals are needed, got " +
                         std::to_string(points.size()));
+  // halves, so that neither the centre nor the extent overflows at any finite coordinate
+  Vec3 lo = points[0], hi = points[0];
+  for(const Vec3& p : points)
+  {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Vec3 centre = 0.5 * lo + 0.5 * hi;
+  const double half_extent = (0.5 * hi - 0.5 * lo).maxCoeff();
+  if(!(half_extent > 0))
+    throw Invalid_input("all points are identical");
+  if(half_extent > 0.5e30 || half_extent < 0.5e-30)
+    throw Invalid_input("the points span " + significant(2 * half_extent) +
+                        ": the fits' powers of distances leave double precision at that scale (spans from 1e-30 "
+                        "to 1e30 are handled); rescale the coordinates");
+  // the covariance of the points scaled to [-1, 1]
   Vec3 mean = Vec3::Zero();
   for(const Vec3& p : points)
-    mean += p;
+    mean += (0.5 * p - 0.5 * centre) / half_extent;
   mean /= double(points.size());
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for(const Vec3& p : points)
-    cov += (p - mean) * (p - mean).transpose();
+  {
+    const Vec3 q = (0.5 * p - 0.5 * centre) / half_extent - mean;
+    cov += q * q.transpose();
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
   const Eigen::Vector3d ev = es.eigenvalues(); // ascending
-  if(!(ev[2] > 0))
-    throw Invalid_input("all points are identical");
   if(!(ev[1] > 1e-12 * ev[2]))
     throw Invalid_input("all points are collinear: there is no surface to fit");
 }
@@ -317,8 +345,21 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     valid_patches += v;
   report.number_of_patches = valid_patches;
   if(valid_patches == 0)
-    throw Invalid_input("no patch could be fitted: the patch radius (" + std::to_string(s.patch_radius) +
+  {
+    Vec3 lo = points[0], hi = points[0];
+    for(const Vec3& p : points)
+    {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const double diagonal = (hi - lo).norm();
+    if(s.patch_radius > 0.5 * diagonal)
+      throw Invalid_input("no patch could be fitted: the patch radius (" + significant(s.patch_radius) +
+                          ") is larger than the point set (its bounding box's diagonal is " + significant(diagonal) +
+                          "); a patch is a small part of the surface");
+    throw Invalid_input("no patch could be fitted: the patch radius (" + significant(s.patch_radius) +
                         ") holds fewer than 6 points around every point, or the points are degenerate");
+  }
   stage_done("frames and descriptors");
 
   // stage 3: similar patches
@@ -899,15 +940,15 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   {
     s.patch_radius = choose_parameter(get_parameter(np, PSR::internal_np::patch_radius), 0.);
     if(!(s.patch_radius > 0) || !std::isfinite(s.patch_radius))
-      throw PSR::Invalid_parameter("patch_radius",
-                                   "must be a positive finite number, got " + std::to_string(s.patch_radius));
+      throw PSR::Invalid_parameter("patch_radius", "must be a positive finite number, got " +
+                                                       PSR::internal::significant(s.patch_radius));
   }
   if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::similarity_radius_t>()))
   {
     s.similarity_radius = choose_parameter(get_parameter(np, PSR::internal_np::similarity_radius), 0.);
     if(!(s.similarity_radius > 0) || !std::isfinite(s.similarity_radius))
-      throw PSR::Invalid_parameter("similarity_radius",
-                                   "must be a positive finite number, got " + std::to_string(s.similarity_radius));
+      throw PSR::Invalid_parameter("similarity_radius", "must be a positive finite number, got " +
+                                                            PSR::internal::significant(s.similarity_radius));
   }
   if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::number_of_low_resolution_bins_t>()))
   {

@@ -50,6 +50,16 @@ double parse_double(const std::string& opt, const std::string& v)
   return x;
 }
 
+/// A radius given on the command line: positive (leaving the option out selects the default)
+double parse_radius(const std::string& opt, const std::string& v)
+{
+  const double x = parse_double(opt, v);
+  if(!(x > 0))
+    throw Usage_error("option " + opt + " expects a positive length, got '" + v +
+                      "' (leave the option out for the default)");
+  return x;
+}
+
 long long parse_int(const std::string& opt, const std::string& v, long long lo, long long hi)
 {
   std::istringstream s(v);
@@ -82,9 +92,9 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     else if(a == "-o" || a == "--output")
       t.output = value();
     else if(a == "--patch-radius")
-      o.patch_radius = parse_double(a, value());
+      o.patch_radius = parse_radius(a, value());
     else if(a == "--similarity-radius")
-      o.similarity_radius = parse_double(a, value());
+      o.similarity_radius = parse_radius(a, value());
     else if(a == "--lr-bins")
       o.lr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
     else if(a == "--sr-bins")
@@ -123,8 +133,6 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     throw Usage_error("no input file");
   if(t.output.empty())
     throw Usage_error("no output file (-o OUTPUT)");
-  if(o.patch_radius < 0 || o.similarity_radius < 0)
-    throw Usage_error("radii must be positive");
   {
     // refuse to overwrite the input: the same path, or another name of the same file
     struct stat a, b;
@@ -153,9 +161,11 @@ std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, c
   std::vector<std::string> messages;
   Oriented_points& pts = in.points;
   if(pts.empty())
-    throw File_error("'" + name + "' holds no point");
+    throw File_error(no_point_message(in, name));
   if(in.skipped_lines)
-    messages.push_back("warning: skipped " + std::to_string(in.skipped_lines) + " unreadable lines");
+    messages.push_back("warning: skipped " + std::to_string(in.skipped_lines) + " unreadable lines (the first, " +
+                       in.first_skipped + ")");
+  messages.insert(messages.end(), in.warnings.begin(), in.warnings.end());
   {
     // CGAL's normal estimation and orientation need finite coordinates
     const std::size_t before = pts.size();

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -36,6 +37,23 @@ struct Silence_cerr
   ~Silence_cerr() { std::cerr.rdbuf(old); }
 };
 typedef std::pair<K::Point_3, K::Vector_3> PN;
+
+/// The count of the whitespace-separated tokens of `line`, -1 when one is not a number.
+long long ascii_numbers(const std::string& line)
+{
+  std::istringstream ls(line);
+  std::string token;
+  long long c = 0;
+  while(ls >> token)
+  {
+    char* end = nullptr;
+    std::strtod(token.c_str(), &end);
+    if(end == token.c_str() || *end != '\0')
+      return -1;
+    ++c;
+  }
+  return c;
+}
 
 /// The vertex element of a PLY file, checked and copied alone (header and data) for CGAL's reader.
 /// CGAL 5.5's reader has undefined behaviour on some malformed headers (a property before any element,
@@ -74,8 +92,10 @@ std::string vertex_only_ply(std::istream& in, const std::string& path, bool& nor
         return x.second;
     return 0;
   };
+  std::size_t line_number = 1; // the 'ply' line
   for(int lines = 0; std::getline(in, line); ++lines)
   {
+    ++line_number;
     if(lines > 10000)
       throw bad("PLY header too long");
     if(!line.empty() && line.back() == '\r')
@@ -211,54 +231,162 @@ std::string vertex_only_ply(std::istream& in, const std::string& path, bool& nor
       std::size_t items = 0;
       while(items < count && std::getline(in, line))
       {
+        ++line_number;
         if(line.find_first_not_of(" \t\r") == std::string::npos)
           continue;
         ++items;
         if(k == vertex)
+        {
+          // each vertex line holds exactly one number per property: a line with one more or one fewer
+          // would shift every later vertex in CGAL's reader
+          const long long numbers = ascii_numbers(line);
+          if(numbers < 0)
+            throw bad("line " + std::to_string(line_number) + " holds a vertex value that is not a number");
+          if(numbers != static_cast<long long>(e.properties))
+            throw bad("line " + std::to_string(line_number) + " holds " + std::to_string(numbers) +
+                      " numbers where the header's vertex element has " +
+                      std::to_string(static_cast<long long>(e.properties)) + " properties");
           out += line + "\n";
+        }
       }
       if(items < count)
         throw bad("truncated PLY file (" + std::to_string(items) + " of " + std::to_string(count) + " " + e.name +
                   " lines)");
     }
   }
+  // after a last vertex element, the file ends: more data means the header announces too few vertices
+  if(vertex + 1 == elements.size())
+  {
+    const auto count = static_cast<std::size_t>(elements[vertex].count);
+    if(binary)
+    {
+      const std::streamoff at = in.tellg();
+      if(at >= 0 && file_size > at && double(file_size - at) >= elements[vertex].bytes)
+        throw bad("the file holds " + std::to_string(static_cast<long long>(file_size - at)) + " bytes after the " +
+                  std::to_string(count) + " vertices its header announces");
+    }
+    else
+      while(std::getline(in, line))
+      {
+        ++line_number;
+        if(line.find_first_not_of(" \t\r") != std::string::npos)
+          throw bad("line " + std::to_string(line_number) + " holds data after the " + std::to_string(count) +
+                    " vertices the header announces");
+      }
+  }
   return out;
 }
 
-/// The vertex count an OFF header announces (after the keyword, comments skipped), or -1 if unsure.
-long long off_vertex_count(std::istream& in)
+/// The vertices of an OFF file: the keyword [ST][C][N]OFF (texture coordinates and colours ignored,
+/// normals read), the counts on the keyword's line or after it, comments from '#' to the end of a line.
+/// Each vertex is one line whose first numbers are its coordinates (and normal). 4OFF, nOFF and binary
+/// OFF are refused, as is a file with fewer vertex lines than its header announces.
+Read_result read_off(std::istream& in, const std::string& path)
 {
-  std::string token;
-  bool keyword = false;
-  while(in >> token)
+  auto bad = [&](const std::string& why) { return File_error("cannot read '" + path + "': " + why); };
+  Read_result r;
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  in.clear();
+  in.seekg(0);
+  std::string line;
+  std::size_t line_number = 0;
+  // the next line with data, its comment cut; false at the end of the file
+  auto next_line = [&](std::string& out) {
+    while(std::getline(in, out))
+    {
+      ++line_number;
+      const std::size_t hash = out.find('#');
+      if(hash != std::string::npos)
+        out.erase(hash);
+      if(out.find_first_not_of(" \t\r") != std::string::npos)
+        return true;
+    }
+    return false;
+  };
+  if(!next_line(line))
+    throw bad("empty OFF file");
+  std::istringstream header(line);
+  std::string keyword;
+  header >> keyword;
+  if(keyword.size() < 3 || keyword.compare(keyword.size() - 3, 3, "OFF") != 0)
+    throw bad("not an OFF file (no OFF keyword on line " + std::to_string(line_number) + ")");
+  std::string prefix = keyword.substr(0, keyword.size() - 3);
+  bool normals = false;
+  if(prefix.compare(0, 2, "ST") == 0)
+    prefix.erase(0, 2);
+  if(!prefix.empty() && prefix[0] == 'C')
+    prefix.erase(0, 1);
+  if(!prefix.empty() && prefix[0] == 'N')
   {
-    if(token[0] == '#')
-    {
-      std::string rest;
-      std::getline(in, rest);
-      continue;
-    }
-    if(!keyword)
-    {
-      keyword = true;
-      if(token.size() >= 3 && token.compare(token.size() - 3, 3, "OFF") == 0)
-        continue; // OFF, COFF, NOFF, STOFF, ...
-    }
-    if(token.find_first_not_of("0123456789") != std::string::npos || token.size() > 18)
-      return -1;
-    return std::stoll(token);
+    normals = true;
+    prefix.erase(0, 1);
   }
-  return -1;
+  if(!prefix.empty())
+    throw bad("OFF variant '" + keyword + "' is not supported (expected OFF, COFF, NOFF, CNOFF or STOFF)");
+  std::vector<std::string> counts;
+  for(std::string t; header >> t;)
+    counts.push_back(t);
+  if(!counts.empty() && counts[0] == "BINARY")
+    throw bad("binary OFF is not supported");
+  if(counts.empty())
+  {
+    if(!next_line(line))
+      throw bad("no vertex count in the OFF header");
+    std::istringstream ls(line);
+    for(std::string t; ls >> t;)
+      counts.push_back(t);
+  }
+  if(counts.empty() || counts.size() > 3 || counts[0].find_first_not_of("0123456789") != std::string::npos ||
+     counts[0].size() > 12)
+    throw bad("malformed OFF counts on line " + std::to_string(line_number) + " (expected: vertices faces edges)");
+  const long long announced = std::stoll(counts[0]);
+  // each vertex line holds at least 6 characters ("0 0 0\n")
+  if(size >= 0 && double(announced) * 6. > double(size))
+    throw bad("truncated OFF file (its header announces " + std::to_string(announced) + " vertices, " +
+              std::to_string(static_cast<long long>(size)) + " bytes hold fewer)");
+  const int wanted = normals ? 6 : 3;
+  r.points.reserve(static_cast<std::size_t>(announced));
+  for(long long k = 0; k < announced; ++k)
+  {
+    if(!next_line(line))
+      throw bad("truncated OFF file (" + std::to_string(k) + " of " + std::to_string(announced) + " vertices)");
+    const char* cur = line.c_str();
+    double v[6];
+    int c = 0;
+    for(; c < wanted; ++c)
+    {
+      char* end = nullptr;
+      v[c] = std::strtod(cur, &end);
+      if(end == cur)
+        break;
+      cur = end;
+    }
+    if(c < wanted)
+      throw bad("line " + std::to_string(line_number) + " holds " + std::to_string(c) + " numbers where a vertex of '" +
+                keyword + "' has " + std::to_string(wanted));
+    r.points.push_back(Oriented_point{Vec3(v[0], v[1], v[2]), normals ? Vec3(v[3], v[4], v[5]) : Vec3::Zero()});
+  }
+  if(in.bad())
+    throw File_error("error while reading '" + path + "'");
+  bool nonzero = false;
+  for(const Oriented_point& p : r.points)
+    nonzero = nonzero || p.n.squaredNorm() > 0 || !p.n.allFinite();
+  r.has_normals = normals && nonzero;
+  return r;
 }
 
 Read_result read_xyz(std::istream& in, const std::string& path)
 {
   Read_result r;
   std::string line;
-  std::size_t with_normals = 0;
+  std::size_t with_normals = 0, line_number = 0;
   std::vector<std::uint8_t> columns; // of each point's line
   while(std::getline(in, line))
   {
+    ++line_number;
+    if(line_number == 1 && line.compare(0, 3, "\xEF\xBB\xBF") == 0)
+      line.erase(0, 3); // a UTF-8 byte-order mark
     const std::size_t first = line.find_first_not_of(" \t\r");
     if(first == std::string::npos || line[first] == '#')
       continue;
@@ -284,7 +412,12 @@ Read_result read_xyz(std::istream& in, const std::string& path)
     const bool trailing = !extra && std::string(cur).find_first_not_of(" \t\r") != std::string::npos;
     if((c != 3 && c != 6) || extra || trailing)
     {
-      ++r.skipped_lines;
+      if(r.skipped_lines++ == 0)
+        r.first_skipped = "line " + std::to_string(line_number) + ": " +
+                          (trailing ? std::string("text that is not a number")
+                                    : (extra ? std::string("more than 6 numbers")
+                                             : std::to_string(c) + (c == 1 ? " number" : " numbers")) +
+                                          " (expected 3 or 6)");
       continue;
     }
     Oriented_point p{Vec3(v[0], v[1], v[2]), c == 6 ? Vec3(v[3], v[4], v[5]) : Vec3::Zero()};
@@ -295,18 +428,37 @@ Read_result read_xyz(std::istream& in, const std::string& path)
   }
   if(in.bad())
     throw File_error("error while reading '" + path + "'");
-  // a file mixing 3 and 6 columns: the lines of the minority are the unreadable ones
+  // a file mixing 3 and 6 columns: every point is read, and the normals of the 6-column lines are
+  // estimated again with the others'
   const std::size_t without = r.points.size() - with_normals;
   if(with_normals > 0 && without > 0)
   {
-    const std::uint8_t keep = with_normals >= without ? 6 : 3;
-    std::size_t w = 0;
-    for(std::size_t i = 0; i < r.points.size(); ++i)
-      if(columns[i] == keep)
-        r.points[w++] = r.points[i];
-    r.skipped_lines += r.points.size() - w;
-    r.points.resize(w);
-    with_normals = keep == 6 ? w : 0;
+    r.warnings.push_back("warning: " + std::to_string(without) + " lines have 3 columns and " +
+                         std::to_string(with_normals) +
+                         " have 6: every point is read, and the normals are estimated for all of them");
+    for(Oriented_point& p : r.points)
+      p.n = Vec3::Zero();
+    with_normals = 0;
+  }
+  // columns 4 to 6 holding colours (integers from 0 to 255, not all 0 or 1) are not normals
+  if(with_normals > 0)
+  {
+    bool colours = true, above_one = false;
+    for(const Oriented_point& p : r.points)
+      for(int k = 0; k < 3 && colours; ++k)
+      {
+        const double x = p.n[k];
+        colours = x >= 0 && x <= 255 && x == std::floor(x);
+        above_one = above_one || x > 1;
+      }
+    if(colours && above_one)
+    {
+      r.warnings.push_back("warning: columns 4 to 6 hold integers from 0 to 255 (colours, not normals): they are "
+                           "ignored and the normals estimated");
+      for(Oriented_point& p : r.points)
+        p.n = Vec3::Zero();
+      with_normals = 0;
+    }
   }
   bool nonzero = false;
   for(const Oriented_point& p : r.points)
@@ -315,6 +467,16 @@ Read_result read_xyz(std::istream& in, const std::string& path)
   return r;
 }
 } // namespace
+
+std::string no_point_message(const Read_result& r, const std::string& name)
+{
+  if(r.skipped_lines == 0)
+    return "'" + name + "' holds no point";
+  return "'" + name + "' holds no point: " +
+         (r.skipped_lines == 1 ? std::string("its data line is unreadable")
+                               : "its " + std::to_string(r.skipped_lines) + " data lines are unreadable") +
+         " (the first, " + r.first_skipped + ")";
+}
 
 std::string extension(const std::string& path)
 {
@@ -348,6 +510,17 @@ Read_result read_point_set(std::istream& in, const std::string& ext, const std::
 {
   if(ext == ".xyz" || ext == ".pwn" || ext == ".txt")
     return read_xyz(in, path);
+  if(ext == ".off")
+  {
+    try
+    {
+      return read_off(in, path);
+    }
+    catch(const std::bad_alloc&)
+    {
+      throw File_error("cannot read '" + path + "': it announces more data than memory holds");
+    }
+  }
   Read_result r;
   std::vector<PN> v;
   bool ok = false;
@@ -368,19 +541,6 @@ Read_result read_point_set(std::istream& in, const std::string& ext, const std::
         for(const K::Point_3& q : p)
           v.emplace_back(q, CGAL::NULL_VECTOR);
       }
-    }
-    else if(ext == ".off")
-    {
-      const long long announced = off_vertex_count(in);
-      in.clear();
-      in.seekg(0);
-      std::vector<K::Point_3> p;
-      ok = CGAL::IO::read_OFF(in, std::back_inserter(p));
-      if(ok && announced >= 0 && static_cast<long long>(p.size()) < announced)
-        throw File_error("cannot read '" + path + "': truncated OFF file (" + std::to_string(p.size()) + " of " +
-                         std::to_string(announced) + " vertices)");
-      for(const K::Point_3& q : p)
-        v.emplace_back(q, CGAL::NULL_VECTOR);
     }
     else
       throw File_error("cannot read '" + path + "': unknown format '" + ext + "' (expected .xyz, .ply or .off)");

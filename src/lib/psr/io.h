@@ -11,6 +11,7 @@
 #include <iosfwd>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace psr {
 
@@ -24,9 +25,15 @@ public:
 struct Read_result
 {
   Oriented_points points;
-  bool has_normals = false;      ///< the file carried normals (not all zero)
-  std::size_t skipped_lines = 0; ///< unparsable lines of an .xyz file
+  bool has_normals = false;          ///< the file carried normals (not all zero)
+  std::size_t skipped_lines = 0;     ///< unparsable lines of an .xyz file
+  std::string first_skipped;         ///< the first of them and why ("line 3: 4 numbers (expected 3 or 6)")
+  std::vector<std::string> warnings; ///< what the reader did that the user must know (one line each)
 };
+
+/// The message for a file `name` read as `r` that holds no point: why, when lines were skipped
+/// ("'f.xyz' holds no point: its 12 data lines are unreadable (the first, line 1: 4 numbers (expected 3 or 6))").
+std::string no_point_message(const Read_result& r, const std::string& name);
 
 /// Reads a point set; throws File_error if the file is missing, a directory, or unreadable.
 Read_result read_point_set(const std::string& path);
