@@ -52,6 +52,9 @@ int main(int argc, char** argv)
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // past the file-size limit a write fails (EFBIG) and the temporary file is removed, instead of the
+  // process being killed with its temporary file left behind
+  std::signal(SIGXFSZ, SIG_IGN);
   const bool tty = !quiet && ::isatty(2);
   try
   {
@@ -110,6 +113,9 @@ int main(int argc, char** argv)
     if(out.empty())
       throw psr::File_error("the super-resolution produced no point");
     psr::write_point_set(output, out);
+    if(!quiet && o.output_size == 0 && out.size() < in.points.size())
+      std::cout << "warning: the output holds fewer points (" << out.size() << ") than the input (" << in.points.size()
+                << ") at these parameters; --output-size sets the count\n";
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if(!quiet)
     {

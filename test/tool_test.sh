@@ -34,6 +34,10 @@ for size in 1 10; do
   check "an output of $size point(s) in a few seconds" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/small.xyz') -eq $size ]"
 done
 
+# ... and under a memory limit: done, or refused with a message, never aborted by std::bad_alloc
+err=$( (ulimit -v 300000; "$tool" "$dir/in.xyz" -o "$dir/small_lim.xyz" --threads 1 --output-size 10 --quiet) 2>&1 ); rc=$?
+check "an output of 10 points under ulimit -v 300000 (exit $rc)" "[ $rc -eq 0 ] || { [ $rc -eq 1 ] && echo \"\$err\" | grep -q 'memory'; }"
+
 cut -d' ' -f1-3 "$dir/in.xyz" > "$dir/nonormals.xyz"
 out=$("$tool" "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
 check "estimates normals when the file has none, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'estimated normals'"
@@ -87,6 +91,15 @@ check "reads a NOFF file with its normals" "[ $rc -eq 0 ] && echo \"\$out\" | gr
 printf '1 2 3 4\n5 6 7 8\n' > "$dir/four.xyz"
 err=$("$tool" "$dir/four.xyz" -o "$dir/e0.xyz" 2>&1)
 check "a file of unreadable lines says why ($err)" "echo \"\$err\" | grep -q 'its 2 data lines are unreadable (the first, line 1: 4 numbers'"
+
+# a replaced output keeps its permissions; past the file-size limit, a clean error and no file left
+cp "$dir/in.xyz" "$dir/kept_mode.xyz"; chmod 600 "$dir/kept_mode.xyz"
+"$tool" "$dir/in.xyz" -o "$dir/kept_mode.xyz" --quiet --output-size 100
+check "a replaced output keeps its permissions ($(stat -c %a "$dir/kept_mode.xyz"))" "[ \$(stat -c %a '$dir/kept_mode.xyz') = 600 ] && [ \$(wc -l < '$dir/kept_mode.xyz') -eq 100 ]"
+err=$( (ulimit -f 20; "$tool" "$dir/in.xyz" -o "$dir/fsize.xyz" --quiet) 2>&1 ); rc=$?
+check "past the file-size limit: exit 1, one line, nothing left ($err)" "[ $rc -eq 1 ] && [ \$(echo \"\$err\" | wc -l) -eq 1 ] && [ ! -e '$dir/fsize.xyz' ] && [ -z \"\$(ls -a '$dir' | grep 'fsize.*tmp')\" ]"
+out=$("$tool" "$dir/in.xyz" -o "$dir/few.xyz" --max-similar 0 2>&1)
+check "fewer output points than input points is warned with both counts" "echo \"\$out\" | grep -q 'warning: the output holds fewer points ([0-9]*) than the input ($n_in)'"
 
 expect_error() { # description, expected exit code, args...
   local d=$1 code=$2; shift 2

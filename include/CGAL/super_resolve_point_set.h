@@ -148,6 +148,27 @@ inline void check_spread(const std::vector<Vec3>& points)
     throw Invalid_input("all points are collinear: there is no surface to fit");
 }
 
+/// The surface's area, from the density at each point: pi d_8^2 / 8 per point, `d_8` its distance to its
+/// 8th neighbour (each share clamped to 4 times the median share, so that outliers do not inflate it).
+inline double surface_area(const std::vector<Vec3>& points, const Point_index& index)
+{
+  const std::size_t n = points.size();
+  std::vector<double> share(n);
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  for(std::size_t i = 0; i < n; ++i)
+  {
+    index.knn_query(points[i], 9, nn); // the point itself and 8 neighbours
+    share[i] = CGAL_PI * nn.back().second / 8.;
+  }
+  std::vector<double> sorted = share;
+  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+  const double cap = 4. * sorted[n / 2];
+  double area = 0;
+  for(double a : share)
+    area += std::min(a, cap);
+  return area;
+}
+
 /// What one pass over the 6 nearest neighbours of every point measures.
 struct Neighbourhood_statistics
 {
@@ -297,10 +318,12 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     }
     samples_per_patch = gathered / cnt;
   }
-  // the peak for fine grid side `sr`, and what of it is still to be allocated after the similar patches
+  // the peak for fine grid side `sr`, and what of it is still to be allocated after the similar patches;
+  // the output's size is known: the given one, or one point per fine bin over the surface (stage 5)
+  const double area = surface_area(points, index);
   auto output_bound = [&](int sr) {
-    return s.output_count > 0 ? double(s.output_count)
-                              : 1.3 * double(n) * double(sr * sr) / double(s.lr_side * s.lr_side);
+    const double d_sr = sr_grid(s.patch_radius, sr).bin_width;
+    return s.output_count > 0 ? double(s.output_count) : std::round(area / (d_sr * d_sr));
   };
   auto check_memory = [&](int sr, bool after_similar_patches) {
     const std::size_t out = static_cast<std::size_t>(output_bound(sr));
@@ -524,23 +547,6 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
 
   // stage 5: candidates projected onto the super-resolved surface
   progress.begin_stage(0.75, 0.2);
-  // the surface's area, from the density at each input point: pi d_8^2 / 8 per point
-  // (each share clamped to 4 times the median share, so that outliers do not inflate it)
-  double area = 0;
-  {
-    std::vector<double> share(n);
-    std::vector<std::pair<std::uint32_t, double>> nn;
-    for(std::size_t i = 0; i < n; ++i)
-    {
-      index.knn_query(points[i], 9, nn); // the point itself and 8 neighbours
-      share[i] = CGAL_PI * nn.back().second / 8.;
-    }
-    std::vector<double> sorted = share;
-    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-    const double cap = 4. * sorted[n / 2];
-    for(double a : share)
-      area += std::min(a, cap);
-  }
   const double d_sr = surface.grid.bin_width;
   const double natural = area / (d_sr * d_sr); // one point per fine bin
   const std::size_t target = s.output_count > 0 ? s.output_count : static_cast<std::size_t>(std::lround(natural));

@@ -608,6 +608,7 @@ void write_point_set(const std::string& path, const Oriented_points& points)
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if(!out)
       throw File_error("cannot write '" + path + "': " + std::strerror(errno));
+    errno = 0;
     bool ok = true;
     if(ext == ".xyz")
     {
@@ -631,11 +632,17 @@ void write_point_set(const std::string& path, const Oriented_points& points)
     out.flush();
     if(!ok || !out)
     {
+      const int why = errno;
       out.close();
       std::remove(tmp.c_str());
-      throw File_error("cannot write '" + path + "': write failed (disk full?)");
+      throw File_error("cannot write '" + path + "': write failed (" +
+                       (why ? std::string(std::strerror(why)) : std::string("disk full?")) + ")");
     }
   }
+  // a replaced file keeps its permissions
+  struct stat existing;
+  if(::stat(path.c_str(), &existing) == 0 && S_ISREG(existing.st_mode))
+    ::chmod(tmp.c_str(), existing.st_mode & 07777);
   if(std::rename(tmp.c_str(), path.c_str()) != 0)
   {
     const std::string why = std::strerror(errno);
