@@ -51,6 +51,8 @@ add_library(psr_support STATIC
 target_include_directories(psr_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src/lib)
 target_link_libraries(psr_support PUBLIC Point_set_super_resolution)
 target_compile_options(psr_support PRIVATE -Wall -Wextra)
+# the tool's --version (on cli.cpp alone: the pipeline's translation unit keeps its flags)
+set_source_files_properties(src/lib/psr/cli.cpp PROPERTIES COMPILE_DEFINITIONS "PSR_VERSION=\"${PROJECT_VERSION}\"")
 
 add_executable(super_resolve src/super_resolve.cpp)
 target_link_libraries(super_resolve PRIVATE psr_support)

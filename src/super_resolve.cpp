@@ -41,6 +41,11 @@ int main(int argc, char** argv)
     std::cerr << "super_resolve: " << e.what() << " (see --help)\n";
     return 2;
   }
+  if(t.version)
+  {
+    std::cout << psr::tool_version << "\n";
+    return 0;
+  }
   if(t.help)
   {
     std::cout << psr::tool_usage;

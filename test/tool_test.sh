@@ -106,6 +106,11 @@ expect_error() { # description, expected exit code, args...
   local err; err=$("$tool" "$@" 2>&1 >/dev/null); local rc=$?
   check "$d (exit $rc)" "[ $rc -eq $code ] && [ \$(echo \"\$err\" | wc -l) -eq 1 ] && echo \"\$err\" | grep -q '^super_resolve: '"
 }
+v=$("$tool" --version); rc=$?
+check "--version prints the version ($v)" "[ $rc -eq 0 ] && echo \"\$v\" | grep -Eq '^super_resolve \(Point_set_super_resolution\) [0-9]+\.[0-9]+\.[0-9]+$'"
+out=$("$tool" "$dir/in.xyz" --output="$dir/eq.xyz" --output-size=100 --threads=0 2>&1); rc=$?
+check "--option=value, and --threads 0 for all cores" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/eq.xyz') -eq 100 ] && echo \"\$out\" | grep -q \"$(nproc) threads\""
+expect_error "a value given to a flag" 2 "$dir/in.xyz" -o "$dir/e3b.xyz" --quiet=1
 expect_error "missing input file" 1 "$dir/missing.xyz" -o "$dir/e1.xyz"
 expect_error "directory as input" 1 "$dir" -o "$dir/e2.xyz"
 expect_error "unknown option" 2 "$dir/in.xyz" -o "$dir/e3.xyz" --bogus

@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try
   {
     const psr::Tool_options t = psr::parse_arguments(args);
-    if(t.help)
+    if(t.help || t.version)
       return 0;
     if(t.input.empty() || t.output.empty() || t.input == t.output)
       std::abort();

@@ -29,7 +29,7 @@ const char* const tool_usage =
     "  --method M             qsr (default), or a baseline to compare with: apss, rimls, ear, local-fit\n"
     "                         (baselines make --output-size points, default 4 times the input)\n"
     "  --output-size N        exact number of output points (default: natural density)\n"
-    "  --threads T            threads (default: all cores)\n"
+    "  --threads T            threads (default and 0: all cores)\n"
     "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
@@ -37,7 +37,14 @@ const char* const tool_usage =
     "                         in every orientation, over wider patches (more accurate on repeated\n"
     "                         detail; about 20x slower on a 4,000-point bumpy sphere)\n"
     "  --quiet                print nothing but errors\n"
-    "  -h, --help             this help\n";
+    "  --version              the version\n"
+    "  -h, --help             this help\n"
+    "Options take their value as the next argument or after '=' (--output-size=10000).\n";
+
+#ifndef PSR_VERSION
+#define PSR_VERSION "unknown"
+#endif
+const char* const tool_version = "super_resolve (Point_set_super_resolution) " PSR_VERSION;
 
 namespace {
 
@@ -78,8 +85,22 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
   Qsr_options& o = t.qsr;
   for(std::size_t i = 0; i < args.size(); ++i)
   {
-    const std::string& a = args[i];
+    // --option=value is --option value
+    std::string a = args[i];
+    std::string attached;
+    bool has_attached = false;
+    const std::size_t eq = a.find('=');
+    if(a.compare(0, 2, "--") == 0 && eq != std::string::npos)
+    {
+      attached = a.substr(eq + 1);
+      a.erase(eq);
+      has_attached = true;
+    }
+    bool value_taken = false;
     auto value = [&]() -> std::string {
+      value_taken = true;
+      if(has_attached)
+        return attached;
       if(i + 1 >= args.size())
         throw Usage_error("option " + a + " expects a value");
       return args[++i];
@@ -87,6 +108,11 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     if(a == "-h" || a == "--help")
     {
       t.help = true;
+      return t;
+    }
+    else if(a == "--version")
+    {
+      t.version = true;
       return t;
     }
     else if(a == "-o" || a == "--output")
@@ -104,7 +130,7 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     else if(a == "--output-size")
       o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
     else if(a == "--threads")
-      o.threads = static_cast<int>(parse_int(a, value(), 1, 1024));
+      o.threads = static_cast<int>(parse_int(a, value(), 0, 1024));
     else if(a == "--method")
     {
       t.method = value();
@@ -128,6 +154,8 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
       t.input = a;
     else
       throw Usage_error("unexpected argument '" + a + "'");
+    if(has_attached && !value_taken)
+      throw Usage_error("option " + a + " takes no value");
   }
   if(t.input.empty())
     throw Usage_error("no input file");

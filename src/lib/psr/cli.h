@@ -29,10 +29,13 @@ struct Tool_options
   std::string method = "qsr";
   bool remove_outliers = false;
   bool quiet = false;
-  bool help = false; ///< -h or --help: print `tool_usage` and stop
+  bool help = false;    ///< -h or --help: print `tool_usage` and stop
+  bool version = false; ///< --version: print `tool_version` and stop
 };
 
 extern const char* const tool_usage;
+/// "super_resolve (Point_set_super_resolution) 0.1.0", the project's version
+extern const char* const tool_version;
 
 /// Parses the arguments (without the program name). Throws Usage_error for an unknown option, a missing
 /// or malformed value, a missing input or output, an output that is not .xyz or .ply, or an output that
