@@ -319,11 +319,15 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
     samples_per_patch = gathered / cnt;
   }
   // the peak for fine grid side `sr`, and what of it is still to be allocated after the similar patches;
-  // the output's size is known: the given one, or one point per fine bin over the surface (stage 5)
+  // the output's size is known: the given one, or one point per fine bin over the surface (stage 5), at
+  // most 1.3 n (m_sr / m_lr)^2 (a patch radius far below the spacing, which no patch can be fitted with and
+  // is refused for it, would otherwise ask for trillions of points and be refused for memory)
   const double area = surface_area(points, index);
   auto output_bound = [&](int sr) {
     const double d_sr = sr_grid(s.patch_radius, sr).bin_width;
-    return s.output_count > 0 ? double(s.output_count) : std::round(area / (d_sr * d_sr));
+    return s.output_count > 0 ? double(s.output_count)
+                              : std::min(std::round(area / (d_sr * d_sr)),
+                                         1.3 * double(n) * double(sr * sr) / double(s.lr_side * s.lr_side));
   };
   auto check_memory = [&](int sr, bool after_similar_patches) {
     const std::size_t out = static_cast<std::size_t>(output_bound(sr));
