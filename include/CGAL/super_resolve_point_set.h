@@ -108,6 +108,17 @@ inline std::string significant(double x)
   return buffer;
 }
 
+/// The corners of the axis-aligned bounding box of `points` (not empty).
+inline void bounding_box(const std::vector<Vec3>& points, Vec3& lo, Vec3& hi)
+{
+  lo = hi = points[0];
+  for(const Vec3& p : points)
+  {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+}
+
 /// Refuses point sets that span less than a surface: too few, identical or collinear points, or
 /// coordinates at a scale the fits' powers of distances leave double precision at (spans over 1e30 or
 /// under 1e-30: a 2,000-point torus is fitted at every scale from 1e-40 to 1e30 and at neither 1e-50 nor 1e40).
@@ -117,12 +128,8 @@ inline void check_spread(const std::vector<Vec3>& points)
     throw Invalid_input("at least 10 points with finite coordinates and normals are needed, got " +
                         std::to_string(points.size()));
   // halves, so that neither the centre nor the extent overflows at any finite coordinate
-  Vec3 lo = points[0], hi = points[0];
-  for(const Vec3& p : points)
-  {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
+  Vec3 lo, hi;
+  bounding_box(points, lo, hi);
   const Vec3 centre = 0.5 * lo + 0.5 * hi;
   const double half_extent = (0.5 * hi - 0.5 * lo).maxCoeff();
   if(!(half_extent > 0))
@@ -373,12 +380,8 @@ inline bool super_resolve_clean(const std::vector<Vec3>& points, const std::vect
   report.number_of_patches = valid_patches;
   if(valid_patches == 0)
   {
-    Vec3 lo = points[0], hi = points[0];
-    for(const Vec3& p : points)
-    {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
+    Vec3 lo, hi;
+    bounding_box(points, lo, hi);
     const double diagonal = (hi - lo).norm();
     if(s.patch_radius > 0.5 * diagonal)
       throw Invalid_input("no patch could be fitted: the patch radius (" + significant(s.patch_radius) +

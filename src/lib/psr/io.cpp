@@ -38,6 +38,15 @@ struct Silence_cerr
 };
 typedef std::pair<K::Point_3, K::Vector_3> PN;
 
+/// Whether any point's normal is non-zero (or not finite: the library drops those, the file had them).
+bool any_normal(const Oriented_points& points)
+{
+  for(const Oriented_point& p : points)
+    if(p.n.squaredNorm() > 0 || !p.n.allFinite())
+      return true;
+  return false;
+}
+
 /// The count of the whitespace-separated tokens of `line`, -1 when one is not a number.
 long long ascii_numbers(const std::string& line)
 {
@@ -369,10 +378,7 @@ Read_result read_off(std::istream& in, const std::string& path)
   }
   if(in.bad())
     throw File_error("error while reading '" + path + "'");
-  bool nonzero = false;
-  for(const Oriented_point& p : r.points)
-    nonzero = nonzero || p.n.squaredNorm() > 0 || !p.n.allFinite();
-  r.has_normals = normals && nonzero;
+  r.has_normals = normals && any_normal(r.points);
   return r;
 }
 
@@ -460,10 +466,7 @@ Read_result read_xyz(std::istream& in, const std::string& path)
       with_normals = 0;
     }
   }
-  bool nonzero = false;
-  for(const Oriented_point& p : r.points)
-    nonzero = nonzero || p.n.squaredNorm() > 0 || !p.n.allFinite();
-  r.has_normals = with_normals > 0 && with_normals == r.points.size() && nonzero;
+  r.has_normals = with_normals > 0 && with_normals == r.points.size() && any_normal(r.points);
   return r;
 }
 } // namespace
@@ -560,14 +563,10 @@ Read_result read_point_set(std::istream& in, const std::string& ext, const std::
   }
   if(!ok)
     throw File_error("cannot read '" + path + "': not a valid " + ext.substr(1) + " point set");
-  std::size_t nonzero = 0;
   for(const PN& p : v)
-  {
-    const Vec3 n(p.second.x(), p.second.y(), p.second.z());
-    nonzero += n.squaredNorm() > 0 || !n.allFinite();
-    r.points.push_back(Oriented_point{Vec3(p.first.x(), p.first.y(), p.first.z()), n});
-  }
-  r.has_normals = r.has_normals && nonzero > 0;
+    r.points.push_back(
+        Oriented_point{Vec3(p.first.x(), p.first.y(), p.first.z()), Vec3(p.second.x(), p.second.y(), p.second.z())});
+  r.has_normals = r.has_normals && any_normal(r.points);
   return r;
 }
 
