@@ -17,10 +17,11 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # build runs; and the choice of L1 frames on a heavily noisy scan (152 s under the sanitizers: two runs of
 # 1,500 points whose L1 fits LocalFrame.RobustFitRejectsOutliers runs here on its own); and the runs of the
 # similar samples' merge (kernel fits of hundreds of samples per patch: minutes under the sanitizers; the
-# weighing of the lenders, SimilarPatchesWeighByTheirFieldsDifference, 698 s in session 29's CI),
+# weighing of the lenders, SimilarPatchesWeighByTheirFieldsDifference, 698 s in session 29's CI; the
+# propagation from seeds, TwinsPropagatedFromSeeds, two merges),
 # whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here); and the two
 # longest stage comparisons (42 and 18 s in the normal build: the search and the fine fields on
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
 # PatchSynthesis.KernelHeights* run here on smaller inputs; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"

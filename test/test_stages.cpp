@@ -1735,6 +1735,80 @@ TEST(SimilarSamples, MergedAgainOnTheMergedFieldsIsMoreAccurate)
   EXPECT_LT(two, 0.97 * one);
 }
 
+// A seed's twin carries the surface around it: transported_point() takes a point near the seed to where the
+// twin has it, through the seed's tangent coordinates, the match's unlift and the twin's frame, whatever
+// the turn, the mirror, the half turn and the shift (the point lifted back from the twin lands where it
+// started).
+TEST(SimilarSamples, TransportedPointIsWhereTheTwinHasIt)
+{
+  std::vector<Local_frame> frames(2);
+  frames[0].origin = Vec3(0.3, -0.2, 0.1);
+  frames[0].t1 = Vec3(1, 1, 0).normalized();
+  frames[0].t2 = Vec3(-1, 1, 0).normalized();
+  frames[0].n = Vec3::UnitZ();
+  frames[1].origin = Vec3(10, 4, -2);
+  frames[1].t1 = Vec3::UnitY();
+  frames[1].t2 = Vec3::UnitZ();
+  frames[1].n = Vec3::UnitX();
+  double worst = 0;
+  for(int o = 0; o < 16; ++o)
+    for(bool flipped : {false, true})
+    {
+      Oriented_match m;
+      m.patch = 1;
+      m.orientation = o;
+      m.g = orientation_map(o);
+      m.flipped = flipped;
+      m.du = 0.05 * (o % 3) - 0.04;
+      m.dv = 0.03 * (o % 5) - 0.05;
+      for(double a : {-0.3, 0., 0.2})
+        for(double b : {-0.1, 0.25})
+        {
+          // (a, b) in the twin, lifted onto the seed, then back in space near the seed
+          double lu = 0, lv = 0;
+          m.lift(a, b, lu, lv);
+          const Vec3 near_seed = frames[0].origin + lu * frames[0].t1 + lv * frames[0].t2 + 0.01 * frames[0].n;
+          const Vec3 expected = frames[1].origin + a * frames[1].t1 + b * frames[1].t2;
+          worst = std::max(worst, (transported_point(frames, 0, m, near_seed) - expected).norm());
+        }
+    }
+  EXPECT_LT(worst, 1e-12);
+}
+
+// The merge's propagation (PatchMatch's idea): only the seeds, refitted patches 3 low-resolution bins
+// apart, search the kd-tree of 2048 candidates; the others rank the patches near where the seeds' twins
+// have them. On the bump lattice the merged fields are as accurate as when every patch searches (here a
+// little more: the proposals are the copies around a twin), from under a third of the comparisons.
+TEST(SimilarSamples, TwinsPropagatedFromSeedsAreAsGoodAsEverySearch)
+{
+  const auto s = bump_scan(2500, 0.25, 0.04, 5, 0.002, 11);
+  // the patches around the measured ones refitted, every patch lends its samples
+  std::vector<std::uint8_t> refit(s->patches.size(), 0);
+  for(std::size_t i = 0; i < refit.size(); ++i)
+    refit[i] = std::abs(s->c.p[i].x()) <= 0.35 && std::abs(s->c.p[i].y()) <= 0.35;
+  const auto o = own_fields(*s, 13);
+  auto merged = [&](double seed_spacing, Similar_samples_summary& summary) {
+    Super_resolved_surface surface = o->surface;
+    Similar_samples_parameters sp;
+    sp.passes = 1;
+    sp.refit = &refit;
+    sp.seed_spacing = seed_spacing;
+    Progress progress(nullptr);
+    summary = merge_similar_samples(s->patches, surface, o->kp, true, sp, 2, progress);
+    return fine_field_error(*s, surface);
+  };
+  Similar_samples_summary every, seeded;
+  const double e_every = merged(0., every);
+  const double e_seeded = merged(Similar_samples_parameters().seed_spacing, seeded);
+  std::printf("every patch searches: error %.6f, %zu seeds, %.0f candidates each; seeds: error %.6f, %zu seeds, "
+              "%.0f candidates each\n",
+              e_every, every.seeds, every.mean_candidates, e_seeded, seeded.seeds, seeded.mean_candidates);
+  EXPECT_LT(e_seeded, 1.03 * e_every);
+  EXPECT_LT(3. * seeded.mean_candidates, every.mean_candidates);
+  EXPECT_LT(10 * seeded.seeds, every.seeds);
+  EXPECT_GT(seeded.patches_merged, 0.95 * every.patches_merged);
+}
+
 // Where the patch alone is already exact (a sinusoid, which the kernel's waves represent), the merge
 // keeps it within a small fraction of the detail's amplitude.
 TEST(SimilarSamples, MergedSamplesKeepAnExactSinusoid)

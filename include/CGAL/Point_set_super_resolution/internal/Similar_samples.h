@@ -10,8 +10,10 @@
 // sphere's true twins are 6.65 of its 19 among its matches (doc/results.md, session 15). Here:
 // 1. each fine field is described by the magnitudes of its angular harmonics on rings around the centre,
 //    which do not change under a turn or a mirror of the (u, v) plane (invariant_descriptor());
-// 2. the `candidates` (2048) nearest in that descriptor (a CGAL kd-tree), the patches that overlap the
-//    query's excluded, are compared exactly: the query's fine field read at the low-resolution bin
+// 2. the seeds (refitted patches spread 3 low-resolution bins apart) take the `candidates` (2048) nearest
+//    in that descriptor (a CGAL kd-tree), the others the patches near where the seeds' twins have their
+//    centre (propagated_candidates(), PatchMatch's propagation), the patches that overlap the query's
+//    excluded; each is compared exactly: the query's fine field read at the low-resolution bin
 //    centres turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the
 //    variance of the difference, its mean being a height offset), which chooses the orientation;
 // 3. in that orientation they are ranked again by the query's own samples compared with the candidate's
@@ -512,6 +514,51 @@ inline void keep_best_candidates(const Patch_set& patches, const Super_resolved_
   keep(kept);
 }
 
+/// Where the twin `m` of patch `seed` (of `frames`: `m` lifts the twin's coordinates onto the seed's) has
+/// the point `p` of the surface near the seed: `p` in the seed's tangent coordinates, unlifted into the
+/// twin's, back in space on the twin's tangent plane. A patch near `p` then has a twin near that point
+/// (PatchMatch's propagation: the surface around a copy is a copy of the surface around the original).
+inline Vec3 transported_point(const std::vector<Local_frame>& frames, std::size_t seed, const Oriented_match& m,
+                              const Vec3& p)
+{
+  const Vec3 l = frames[seed].to_local(p);
+  double su = 0, sv = 0;
+  m.unlift(l.x(), l.y(), su, sv);
+  const Local_frame& twin = frames[m.patch];
+  return twin.origin + su * twin.t1 + sv * twin.t2;
+}
+
+/// The candidates of patch `query` that the seeds near it propose (merge_pass()'s propagation): for each
+/// seed within `reach` of the query's centre (`is_seed`, in `index` over the patches' centres), the
+/// `neighbours` patches nearest the point where each of its twins (`twins[seed]`, best first, the first
+/// `per_seed` of them) has the query's centre (transported_point()), sorted and without repeats.
+inline void propagated_candidates(const std::vector<Local_frame>& frames, const Point_index& index,
+                                  const std::vector<std::uint8_t>& is_seed,
+                                  const std::vector<std::vector<Oriented_match>>& twins, std::size_t query,
+                                  double reach, std::size_t per_seed, unsigned int neighbours,
+                                  std::vector<std::uint32_t>& out)
+{
+  out.clear();
+  const Vec3& centre = frames[query].origin;
+  std::vector<std::uint32_t> seeds;
+  index.radius_query(centre, reach, seeds);
+  std::vector<std::pair<std::uint32_t, double>> nearest;
+  for(std::uint32_t seed : seeds)
+  {
+    if(!is_seed[seed])
+      continue;
+    const std::size_t count = std::min(per_seed, twins[seed].size());
+    for(std::size_t k = 0; k < count; ++k)
+    {
+      index.knn_query(transported_point(frames, seed, twins[seed][k], centre), neighbours, nearest);
+      for(const auto& x : nearest)
+        out.push_back(x.first);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+}
+
 /// a patch's invariant descriptor in the kd-tree of the candidates
 struct Invariant_entry
 {
@@ -589,7 +636,16 @@ struct Similar_samples_parameters
   /// best by the exact comparison, ranked again by query_sample_difference() in the orientation it
   /// chose (keep_best_candidates()): every one
   std::size_t ranked = 2048;
-  std::size_t kept = 16;       ///< best of those, registered on the fine fields and ranked again
+  std::size_t kept = 16; ///< best of those, registered on the fine fields and ranked again
+  /// Seeds, `seed_spacing` low-resolution bins apart among the refitted patches (spread_patches()), take
+  /// their `candidates` from the kd-tree; the other patches rank what the seeds within `seed_reach` seed
+  /// spacings propose (propagated_candidates(): the `neighbours` patches nearest where each of a seed's
+  /// `seed_twins` best twins has the patch's centre), a few hundred instead of 2048 (0: every patch
+  /// searches the kd-tree).
+  double seed_spacing = 3;
+  double seed_reach = 2.5;
+  std::size_t seed_twins = 8;
+  unsigned int neighbours = 3;
   std::size_t merged = 4;      ///< similar patches whose samples are merged, the best ranked
   double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
   int passes = 2;              ///< each pass after the first searches and registers on the last one's fields
@@ -610,6 +666,8 @@ struct Similar_samples_summary
 {
   std::size_t patches_merged = 0;
   double mean_similar_samples = 0; ///< lifted samples added per merged patch
+  std::size_t seeds = 0;           ///< patches that searched the kd-tree (the last pass's)
+  double mean_candidates = 0;      ///< candidates compared per refitted patch (the last pass's)
 };
 
 /// One pass of stage 4b: refits the fine fields of `surface` on their own samples and those of their
@@ -693,30 +751,38 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     Height_field_workspace hw;
   };
   std::vector<Workspace> ws(threads);
-  progress.begin_stage(stage_start + 0.05 * stage_width, 0.95 * stage_width);
-  parallel_for(n, threads, progress, [&](std::size_t i, int t) {
-    if(!inv_ok[i] || (sp.refit && !(*sp.refit)[i]))
-      return;
+  // the refitted patches, and among them the seeds, which search the kd-tree; the others compare what the
+  // seeds' twins propose (propagated_candidates()). On a bumpy sphere of 4,000 points at 3 spacings per
+  // period and 0.1% noise 14% more accurate than every patch searching (0.00187 -> 0.0016: the proposals
+  // are the copies around a twin, which the descriptor's 2048 nearest miss), and the merge about twice
+  // as fast at 20,000 points (doc/results.md, session 32).
+  std::vector<std::uint8_t> refitted(n, 0);
+  for(std::size_t i = 0; i < n; ++i)
+    refitted[i] = inv_ok[i] && (!sp.refit || (*sp.refit)[i]);
+  std::vector<std::uint8_t> is_seed = refitted;
+  if(sp.seed_spacing > 0)
+  {
+    std::vector<Vec3> origins(n);
+    for(std::size_t i = 0; i < n; ++i)
+      origins[i] = patches.frames[i].origin;
+    is_seed = spread_patches(origins, *surface.centres, refitted, sp.seed_spacing * lg.bin_width);
+  }
+  std::vector<std::vector<Oriented_match>> seed_twins(n);
+  std::vector<std::size_t> compared(n, 0);
+  const double seed_reach = sp.seed_reach * sp.seed_spacing * lg.bin_width;
+  auto merge_patch = [&](std::size_t i, int t) {
     Workspace& w = ws[t];
     const Vec3& origin = patches.frames[i].origin;
-    surface.centres->radius_query(origin, overlap, w.near);
-    Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
-    Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
     oriented_readings(field(i), lg, w.values, w.valid);
     bin_major_readings(w.values, w.valid, nb, w.readings);
     w.found.clear();
-    std::size_t compared = 0;
-    for(auto it = search.begin(); it != search.end() && compared < sp.candidates; ++it)
-    {
-      const std::uint32_t j = it->first.patch;
-      if(j == i || (patches.frames[j].origin - origin).norm() < overlap)
-        continue;
-      ++compared;
+    auto compare = [&](std::uint32_t j) {
+      ++compared[i];
       int o = 0;
       bool flipped = false;
       double variance = 0;
       if(!best_orientation(w.readings, coarse.data() + j * nb, coarse_valid.data() + j * nb, o, flipped, variance))
-        continue;
+        return;
       Oriented_match m;
       m.patch = j;
       m.flipped = flipped;
@@ -724,6 +790,26 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.orientation = o;
       m.g = orientation_map(o);
       w.found.push_back(m);
+    };
+    if(is_seed[i])
+    {
+      surface.centres->radius_query(origin, overlap, w.near);
+      Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
+      Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
+      for(auto it = search.begin(); it != search.end() && compared[i] < sp.candidates; ++it)
+      {
+        const std::uint32_t j = it->first.patch;
+        if(j != i && (patches.frames[j].origin - origin).norm() >= overlap)
+          compare(j);
+      }
+    }
+    else
+    {
+      propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, seed_reach, sp.seed_twins,
+                            sp.neighbours, w.near);
+      for(std::uint32_t j : w.near)
+        if(j != i && inv_ok[j] && (patches.frames[j].origin - origin).norm() >= overlap)
+          compare(j);
     }
     keep_best_candidates(patches, surface, i, half, sp.ranked, sp.kept, w.found);
     const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
@@ -752,6 +838,10 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       order[k] = k;
     std::stable_sort(order.begin(), order.end(),
                      [&](std::size_t x, std::size_t y) { return difference[x] < difference[y]; });
+    if(is_seed[i] && sp.seed_spacing > 0)
+      for(std::size_t k = 0; k < order.size() && seed_twins[i].size() < sp.seed_twins; ++k)
+        if(std::isfinite(difference[order[k]]))
+          seed_twins[i].push_back(w.found[order[k]]);
 
     // 3. the kernel fit of the own samples and the lifted samples of the best
     w.samples.clear();
@@ -831,9 +921,30 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
         merged_valid[i * nsr + b] = 0;
     merged[i] = any;
     added[i] = w.samples.size() - own_kept;
+  };
+  // the seeds first (a seed costs about five others: 2048 candidates), then the others from their twins
+  progress.begin_stage(stage_start + 0.05 * stage_width, 0.4 * stage_width);
+  parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+    if(is_seed[i])
+      merge_patch(i, t);
   });
+  progress.begin_stage(stage_start + 0.45 * stage_width, 0.55 * stage_width);
+  if(!progress.cancelled())
+    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+      if(refitted[i] && !is_seed[i])
+        merge_patch(i, t);
+    });
   if(progress.cancelled())
     return summary;
+  std::size_t refitted_count = 0, compared_count = 0;
+  for(std::size_t i = 0; i < n; ++i)
+    if(refitted[i])
+    {
+      ++refitted_count;
+      compared_count += compared[i];
+      summary.seeds += is_seed[i];
+    }
+  summary.mean_candidates = refitted_count ? double(compared_count) / double(refitted_count) : 0.;
   surface.heights.swap(merged_heights);
   if(clear_unreached)
     surface.bin_valid.swap(merged_valid);
