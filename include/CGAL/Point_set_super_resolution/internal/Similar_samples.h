@@ -753,9 +753,9 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   std::vector<Workspace> ws(threads);
   // the refitted patches, and among them the seeds, which search the kd-tree; the others compare what the
   // seeds' twins propose (propagated_candidates()). On a bumpy sphere of 4,000 points at 3 spacings per
-  // period and 0.1% noise 14% more accurate than every patch searching (0.00187 -> 0.0016: the proposals
-  // are the copies around a twin, which the descriptor's 2048 nearest miss), and the merge about twice
-  // as fast at 20,000 points (doc/results.md, session 32).
+  // period and 0.1% noise 14% more accurate than every patch searching (0.00187 -> 0.0016; presumably the
+  // proposals hold copies that the descriptor's 2048 nearest miss), the other shapes within 2.3%, and the
+  // merge 1.8 times faster at 20,000 points (doc/results.md, session 32).
   std::vector<std::uint8_t> refitted(n, 0);
   for(std::size_t i = 0; i < n; ++i)
     refitted[i] = inv_ok[i] && (!sp.refit || (*sp.refit)[i]);
