@@ -524,8 +524,7 @@ inline Vec3 transported_point(const std::vector<Local_frame>& frames, std::size_
   const Vec3 l = frames[seed].to_local(p);
   double su = 0, sv = 0;
   m.unlift(l.x(), l.y(), su, sv);
-  const Local_frame& twin = frames[m.patch];
-  return twin.origin + su * twin.t1 + sv * twin.t2;
+  return frames[m.patch].to_world(Vec3(su, sv, 0.));
 }
 
 /// The candidates of patch `query` that the seeds near it propose (merge_pass()'s propagation): for each
@@ -769,7 +768,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
   }
   std::vector<std::vector<Oriented_match>> seed_twins(n);
   std::vector<std::size_t> compared(n, 0);
-  const double seed_reach = sp.seed_reach * sp.seed_spacing * lg.bin_width;
+  const double proposing_reach = sp.seed_reach * sp.seed_spacing * lg.bin_width;
   auto merge_patch = [&](std::size_t i, int t) {
     Workspace& w = ws[t];
     const Vec3& origin = patches.frames[i].origin;
@@ -805,7 +804,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     }
     else
     {
-      propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, seed_reach, sp.seed_twins,
+      propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, proposing_reach, sp.seed_twins,
                             sp.neighbours, w.near);
       for(std::uint32_t j : w.near)
         if(j != i && inv_ok[j] && (patches.frames[j].origin - origin).norm() >= overlap)
