@@ -481,6 +481,110 @@ TEST(PatchSynthesis, KernelRefactorisedForNewWeightsIsTheFreshOne)
   }
 }
 
+// A robust fit's new weights as rank-one updates of the factor (Kernel_heights::reweigh()): the weights
+// the fit then solves with are those of a fresh factorisation with the same weights, to rounding, whether
+// a few weights move (updates, some down, some back up) or many (a new factorisation).
+TEST(PatchSynthesis, ReweighedKernelSolvesAsTheFreshOne)
+{
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(-1, 1);
+  std::vector<Weighted_sample> samples;
+  for(int k = 0; k < 120; ++k)
+    samples.push_back(Weighted_sample{float(U(rng)), float(U(rng)), float(0.1 * U(rng)), 1.f});
+  const auto gathered = [&](Kernel_heights& kh) {
+    kh.length = 0.3;
+    kh.nugget = 0.01;
+    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+  };
+  const auto fresh_alpha = [&](const std::vector<double>& w) {
+    Kernel_heights kh;
+    gathered(kh);
+    kh.w = w;
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    EXPECT_TRUE(kh.factorise(llt));
+    EXPECT_TRUE(kh.solve(llt, false));
+    return kh.alpha;
+  };
+  for(std::size_t stride : {40, 3})
+  {
+    Kernel_heights kh;
+    gathered(kh);
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    ASSERT_TRUE(kh.factorise(llt));
+    std::vector<double> w = kh.w;
+    for(std::size_t k = 0; k < w.size(); k += stride)
+      w[k] = 0.05 + 0.002 * double(k);
+    ASSERT_TRUE(kh.reweigh(llt, w));
+    ASSERT_TRUE(kh.solve(llt, false));
+    Eigen::VectorXd expected = fresh_alpha(w);
+    EXPECT_LT((kh.alpha - expected).norm(), 1e-9 * expected.norm()) << stride;
+    EXPECT_EQ(kh.w, w);
+    // one back up, one further down
+    w[0] = 1.;
+    w[stride] = 0.01;
+    ASSERT_TRUE(kh.reweigh(llt, w));
+    ASSERT_TRUE(kh.solve(llt, false));
+    expected = fresh_alpha(w);
+    EXPECT_LT((kh.alpha - expected).norm(), 1e-9 * expected.norm()) << stride;
+  }
+}
+
+// The heights of a kernel fit at the bins of a grid, from the factorised Gaussian
+// (Kernel_heights::grid_heights()), are operator()'s, isotropic or not; where the factors would overflow
+// it declines and operator() is used.
+TEST(PatchSynthesis, GridHeightsAreThePointwiseHeights)
+{
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> U(-1.2, 1.2);
+  std::vector<Weighted_sample> samples;
+  for(int k = 0; k < 150; ++k)
+  {
+    const double u = U(rng), v = U(rng);
+    samples.push_back(Weighted_sample{float(u), float(v), float(0.1 * std::sin(7 * u + 3 * v)), 1.f});
+  }
+  const int side = 17;
+  const double width = 2. / side;
+  for(double aspect : {1., 3., 0.4})
+  {
+    Kernel_heights kh;
+    kh.length = 0.15;
+    kh.nugget = 0.01;
+    kh.aspect = aspect;
+    kh.gu = std::cos(0.5);
+    kh.gv = std::sin(0.5);
+    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    ASSERT_TRUE(kh.factorise(llt));
+    ASSERT_TRUE(kh.solve(llt, false));
+    std::vector<double> heights;
+    ASSERT_TRUE(kh.grid_heights(side, width, heights)) << aspect;
+    ASSERT_EQ(heights.size(), std::size_t(side * side));
+    double largest = 0, worst = 0;
+    for(int a = 0; a < side; ++a)
+      for(int b = 0; b < side; ++b)
+      {
+        const double x = (a - 0.5 * (side - 1)) * width, y = (b - 0.5 * (side - 1)) * width;
+        largest = std::max(largest, std::abs(kh(x, y)));
+        worst = std::max(worst, std::abs(heights[a * side + b] - kh(x, y)));
+      }
+    EXPECT_GT(largest, 0.05) << aspect;
+    EXPECT_LT(worst, 1e-12) << aspect;
+  }
+  // a kernel ten times longer across than along, two hundredths long, over a grid a hundred lengths wide
+  Kernel_heights kh;
+  kh.length = 0.02;
+  kh.nugget = 0.01;
+  kh.aspect = 10;
+  kh.gu = kh.gv = std::sqrt(0.5);
+  kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  ASSERT_TRUE(kh.factorise(llt));
+  ASSERT_TRUE(kh.solve(llt, false));
+  std::vector<double> heights(3, 7.);
+  EXPECT_FALSE(kh.grid_heights(side, width, heights));
+  EXPECT_EQ(heights, std::vector<double>(3, 7.));
+}
+
 TEST(HeightField, LocalLinearIsExactOnAPlaneAndBeatsTheMeanOnASparseSine)
 {
   Grid_geometry g;

@@ -200,7 +200,8 @@ struct Height_field_workspace
   std::vector<std::pair<float, float>> entries;
   std::vector<double> sum_w, sum_wh, nearest;
   std::vector<std::pair<float, float>> bin_values;
-  Height_field prior; ///< the similar patches' own field (synthesize_patch())
+  Height_field prior;               ///< the similar patches' own field (synthesize_patch())
+  std::vector<double> grid_heights; ///< a kernel fit's heights at the bins (Kernel_heights::grid_heights())
 };
 
 /// Calls `f(bin, du, dv, t2)` for each bin of `grid` whose centre is within `cutoff` of the sample `s`,
@@ -536,6 +537,42 @@ struct Kernel_heights
     return llt.info() == Eigen::Success;
   }
 
+  /// Gives the gathered samples the weights `weights` in `llt`, a factorisation of factorise(): only
+  /// their entries `nugget / w` on the kernel's diagonal move, each a rank-one update of the factor
+  /// (m^2 operations instead of m^3 / 3), or, where more than an eighth of them changed, factorise()
+  /// again. The factor of the same matrix, to rounding; a robust fit moves a few weights (the patches
+  /// of a bumpy sphere of 4,000 points: the merge's reweighted fits 1.8 times faster, the output the
+  /// same to the bit; doc/results.md, session 33). False if the factorisation fails.
+  bool reweigh(Eigen::LLT<Eigen::MatrixXd>& llt, const std::vector<double>& weights)
+  {
+    const std::size_t m = u.size();
+    std::size_t moved = 0;
+    for(std::size_t k = 0; k < m; ++k)
+      moved += weights[k] != w[k];
+    if(moved * 8 >= m || K.rows() != static_cast<Eigen::Index>(m))
+    {
+      w = weights;
+      return factorise(llt);
+    }
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(m));
+    for(std::size_t k = 0; k < m; ++k)
+      if(weights[k] != w[k])
+      {
+        const double d = nugget / weights[k] - nugget / w[k];
+        w[k] = weights[k];
+        K(k, k) += d;
+        e[k] = 1;
+        llt.rankUpdate(e, d);
+        e[k] = 0;
+        if(llt.info() != Eigen::Success)
+        {
+          w = weights;
+          return factorise(llt);
+        }
+      }
+    return true;
+  }
+
   /// Solves for the weights with the prior (`use_prior`) or without; the mean follows.
   bool solve(const Eigen::LLT<Eigen::MatrixXd>& llt, bool use_prior)
   {
@@ -584,12 +621,66 @@ struct Kernel_heights
     double s = mean;
     for(std::size_t k = 0; k < u.size(); ++k)
       s += alpha[k] * std::exp(-0.5 * scaled_distance2(x - u[k], y - v[k]));
+    return s + wave_height(x, y);
+  }
+
+  /// The waves' part of operator() at (x, y).
+  double wave_height(double x, double y) const
+  {
+    double s = 0;
     for(std::size_t q = 0; q < wave_phase.size(); ++q)
     {
       const double ph = phase(wave_phase[q], x, y);
       s += wave_var[q] * (std::cos(ph) * wave_coef[2 * q] + std::sin(ph) * wave_coef[2 * q + 1]);
     }
     return s;
+  }
+
+  /// The fitted heights at the bin centres of a grid of `side` bins a side, `width` wide, bin
+  /// `a * side + b` at (centre(a), centre(b)): operator() without the waves, to rounding, but the
+  /// kernel's Gaussian factorises over the grid's columns and rows. With `Q = A du^2 + 2 B du dv + C dv^2`
+  /// its exponent, `exp(-B du dv)` splits into a factor of the bin, one of its column and the sample and
+  /// one of its row and the sample, so the grid's heights are one product of two side x m tables of
+  /// exponentials, 2 side m exponentials instead of side^2 m (the fine fields of a knurled torus of
+  /// 20,000 points 1.3 times faster, the output the same to the bit; doc/results.md, session 33). False,
+  /// `out` untouched, where those factors could overflow (a kernel far longer across than along, over a
+  /// grid many lengths wide): operator() then.
+  bool grid_heights(int side, double width, std::vector<double>& out) const
+  {
+    const std::size_t m = u.size();
+    const double il2 = 1. / (length * length);
+    double A = il2, B = 0, C = il2;
+    if(aspect != 1)
+    {
+      const double ia2 = 1. / (aspect * aspect);
+      A = (gu * gu + gv * gv * ia2) * il2;
+      C = (gv * gv + gu * gu * ia2) * il2;
+      B = gu * gv * (1. - ia2) * il2;
+    }
+    const double first = -0.5 * (side - 1) * width;
+    double reach = -first;
+    for(std::size_t k = 0; k < m; ++k)
+      reach = std::max(reach, std::max(std::abs(u[k]), std::abs(v[k])));
+    if(!(std::abs(B) * reach * reach < 200.) || m != static_cast<std::size_t>(alpha.size()))
+      return false;
+    const Eigen::Index n = static_cast<Eigen::Index>(m);
+    Eigen::MatrixXd columns(side, n), rows(side, n);
+    for(int a = 0; a < side; ++a)
+    {
+      const double x = first + a * width;
+      for(Eigen::Index k = 0; k < n; ++k)
+      {
+        const double du = x - u[k];
+        columns(a, k) = alpha[k] * std::exp(-0.5 * A * du * du + B * du * v[k]);
+        rows(a, k) = std::exp(-0.5 * C * (x - v[k]) * (x - v[k]) + B * u[k] * x);
+      }
+    }
+    const Eigen::MatrixXd sums = columns * rows.transpose();
+    out.resize(std::size_t(side) * side);
+    for(int a = 0; a < side; ++a)
+      for(int b = 0; b < side; ++b)
+        out[std::size_t(a) * side + b] = mean + std::exp(-B * (first + a * width) * (first + b * width)) * sums(a, b);
+    return true;
   }
 
   /// The direction in which the fitted field varies most over the samples within `radius` of the

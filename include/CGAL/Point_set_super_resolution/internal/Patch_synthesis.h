@@ -563,6 +563,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
     // down-weighted in proportion (a few reweighted fits); clean samples keep their weights
     std::vector<double> r(kh.u.size()), a(kh.u.size());
     const std::vector<double> w0 = kh.w;
+    std::vector<double> reweighted(w0.size());
     for(int it = 0; it < 3; ++it)
     {
       for(std::size_t k = 0; k < r.size(); ++k)
@@ -572,13 +573,12 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
       bool changed = false;
       for(std::size_t k = 0; k < r.size(); ++k)
       {
-        const double w = r[k] > delta && delta > 0 ? w0[k] * delta / r[k] : w0[k];
-        changed = changed || std::abs(w - kh.w[k]) > 1e-3 * w0[k];
-        kh.w[k] = w;
+        reweighted[k] = r[k] > delta && delta > 0 ? w0[k] * delta / r[k] : w0[k];
+        changed = changed || std::abs(reweighted[k] - kh.w[k]) > 1e-3 * w0[k];
       }
       if(!changed)
         break;
-      if(!kh.factorise(llt) || !kh.solve(llt, false))
+      if(!kh.reweigh(llt, reweighted) || !kh.solve(llt, false))
         return false;
     }
   }
@@ -603,6 +603,8 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   // doc/results.md, session 13)
   const double support = std::max(2. * grid.bin_width, 1.5 * kp.spacing);
   const double support2 = support * support;
+  std::vector<double>& heights = ws.grid_heights;
+  const bool gridded = kh.grid_heights(grid.side, grid.bin_width, heights);
   for(int a = 0; a < grid.side; ++a)
     for(int b = 0; b < grid.side; ++b)
     {
@@ -617,7 +619,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
         continue;
       const int bin = a * grid.side + b;
       out.valid[bin] = 1;
-      out.height[bin] = static_cast<float>(H + kh(u, v));
+      out.height[bin] = static_cast<float>(H + (gridded ? heights[bin] + kh.wave_height(u, v) : kh(u, v)));
     }
   return use_prior;
 }
