@@ -643,7 +643,12 @@ struct Similar_samples_parameters
   double seed_reach = 2.5;
   std::size_t seed_twins = 8;
   unsigned int neighbours = 3;
-  std::size_t merged = 4;      ///< similar patches whose samples are merged, the best ranked
+  std::size_t merged = 4; ///< similar patches whose samples are merged, the best ranked
+  /// the kept ones' registration stops before this scale of the ranges (steps of a half, a quarter and an
+  /// eighth of them): the ranking needs no finer, and the merged ones' is polished on from `polish_scale`
+  /// down to 0.003. Against registering the 16 down to 0.003 too: bumpy spheres and a knurled torus of 4,000
+  /// points within -1.8 and +0.6%, the merge faster (doc/results.md, session 33).
+  double ranking_scale = 0.1;
   double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
   int passes = 2;              ///< each pass after the first searches and registers on the last one's fields
   /// a similar patch's samples weigh `1 / (1 + d / (difference_scale sigma^2))` in the merged fit, `d`
@@ -828,7 +833,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.du = r.du;
       m.dv = r.dv;
       m.dh = r.dh;
-      difference[k] = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m);
+      difference[k] = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m, 0.5, sp.ranking_scale);
     }
     std::vector<std::size_t> order(w.found.size());
     for(std::size_t k = 0; k < order.size(); ++k)
