@@ -876,8 +876,8 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                              patches (see `patch_radius`); all of it twice, the second time on the
                              merged fields. More accurate where the detail repeats (textured shapes of
                              4,000 points: 0.25 to 0.86 of the error without it at 0.01% noise, 0.60 to
-                             0.77 at 0.1%; the bumpy sphere 0.22 and 0.56) and slower (8.9 times on a
-                             20,000-point knurled torus: 205 s against 23 s on 2 cores);
+                             0.77 at 0.1%; the bumpy sphere 0.22 and 0.56) and slower (6.6 times on a
+                             20,000-point knurled torus: 153 s against 23 s on 2 cores);
                              not in the paper, and not yet the default (a smooth torus at 0.1% noise is
                              3% less accurate with it)}
        \cgalParamType{Boolean}
