@@ -544,18 +544,21 @@ TEST(PatchSynthesis, GridHeightsAreThePointwiseHeights)
   }
   const int side = 17;
   const double width = 2. / side;
+  // a fit of the samples with that kernel (nugget 0.01)
+  const auto fitted = [&](Kernel_heights& kh, double length, double aspect, double gu, double gv) {
+    kh.length = length;
+    kh.nugget = 0.01;
+    kh.aspect = aspect;
+    kh.gu = gu;
+    kh.gv = gv;
+    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    return kh.factorise(llt) && kh.solve(llt, false);
+  };
   for(double aspect : {1., 3., 0.4})
   {
     Kernel_heights kh;
-    kh.length = 0.15;
-    kh.nugget = 0.01;
-    kh.aspect = aspect;
-    kh.gu = std::cos(0.5);
-    kh.gv = std::sin(0.5);
-    kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
-    Eigen::LLT<Eigen::MatrixXd> llt;
-    ASSERT_TRUE(kh.factorise(llt));
-    ASSERT_TRUE(kh.solve(llt, false));
+    ASSERT_TRUE(fitted(kh, 0.15, aspect, std::cos(0.5), std::sin(0.5)));
     std::vector<double> heights;
     ASSERT_TRUE(kh.grid_heights(side, width, heights)) << aspect;
     ASSERT_EQ(heights.size(), std::size_t(side * side));
@@ -572,14 +575,7 @@ TEST(PatchSynthesis, GridHeightsAreThePointwiseHeights)
   }
   // a kernel ten times longer across than along, two hundredths long, over a grid a hundred lengths wide
   Kernel_heights kh;
-  kh.length = 0.02;
-  kh.nugget = 0.01;
-  kh.aspect = 10;
-  kh.gu = kh.gv = std::sqrt(0.5);
-  kh.gather(samples, samples.size(), 2., [](double, double) { return 0.; });
-  Eigen::LLT<Eigen::MatrixXd> llt;
-  ASSERT_TRUE(kh.factorise(llt));
-  ASSERT_TRUE(kh.solve(llt, false));
+  ASSERT_TRUE(fitted(kh, 0.02, 10, std::sqrt(0.5), std::sqrt(0.5)));
   std::vector<double> heights(3, 7.);
   EXPECT_FALSE(kh.grid_heights(side, width, heights));
   EXPECT_EQ(heights, std::vector<double>(3, 7.));

@@ -541,7 +541,7 @@ struct Kernel_heights
   /// their entries `nugget / w` on the kernel's diagonal move, each a rank-one update of the factor
   /// (m^2 operations instead of m^3 / 3), or, where more than an eighth of them changed, factorise()
   /// again. The factor of the same matrix, to rounding; a robust fit moves a few weights (the patches
-  /// of a bumpy sphere of 4,000 points: the merge's reweighted fits 1.8 times faster, the output the
+  /// of a bumpy sphere of 4,000 points: the merge's reweighted fits 1.7 times faster, the output the
   /// same to the bit; doc/results.md, session 33). False if the factorisation fails.
   bool reweigh(Eigen::LLT<Eigen::MatrixXd>& llt, const std::vector<double>& weights)
   {
@@ -641,8 +641,8 @@ struct Kernel_heights
   /// kernel's Gaussian factorises over the grid's columns and rows. With `Q = A du^2 + 2 B du dv + C dv^2`
   /// its exponent, `exp(-B du dv)` splits into a factor of the bin, one of its column and the sample and
   /// one of its row and the sample, so the grid's heights are one product of two side x m tables of
-  /// exponentials, 2 side m exponentials instead of side^2 m (the fine fields of a knurled torus of
-  /// 20,000 points 1.3 times faster, the output the same to the bit; doc/results.md, session 33). False,
+  /// exponentials, 2 side m exponentials instead of side^2 m (the merge's fits on a bumpy sphere of
+  /// 4,000 points 1.4 times faster, the output the same to the bit; doc/results.md, session 33). False,
   /// `out` untouched, where those factors could overflow (a kernel far longer across than along, over a
   /// grid many lengths wide): operator() then.
   bool grid_heights(int side, double width, std::vector<double>& out) const

@@ -646,8 +646,8 @@ struct Similar_samples_parameters
   std::size_t merged = 4; ///< similar patches whose samples are merged, the best ranked
   /// the kept ones' registration stops before this scale of the ranges (steps of a half, a quarter and an
   /// eighth of them): the ranking needs no finer, and the merged ones' is polished on from `polish_scale`
-  /// down to 0.003. Against registering the 16 down to 0.003 too: bumpy spheres and a knurled torus of 4,000
-  /// points within -1.8 and +0.6%, the merge faster (doc/results.md, session 33).
+  /// down to 0.003. Against registering the 16 down to 0.003 too: every merged shape of 4,000 points at 2.5
+  /// to 4 spacings per period within -1.8 and +2.4%, the merge a fifth faster (doc/results.md, session 33).
   double ranking_scale = 0.1;
   double polish_scale = 0.125; ///< the merged ones' registration, polished again from this scale
   int passes = 2;              ///< each pass after the first searches and registers on the last one's fields
