@@ -143,13 +143,13 @@ const std::vector<Qsr_variant>& qsr_variants()
   static const std::vector<Qsr_variant> variants{
       {"QSR", [](psr::Qsr_options&) {}},
       {"QSR (patch alone)", [](psr::Qsr_options& o) { o.max_similar = 0; }},
-      {"QSR (local linear merge)", [](psr::Qsr_options& o) { o.kernel_heights = false; }},
+      {"QSR (local linear merge)", [](psr::Qsr_options& o) { o.evaluation.kernel_heights = false; }},
       {"QSR (no registration)", [](psr::Qsr_options& o) { o.registration = false; }},
       {"QSR (least squares)", [](psr::Qsr_options& o) { o.robust = false; }},
-      {"QSR (isotropic kernel)", [](psr::Qsr_options& o) { o.anisotropic_kernel = false; }},
-      {"QSR (no waves)", [](psr::Qsr_options& o) { o.wave_kernel = false; }},
-      {"QSR (paper's frames)", [](psr::Qsr_options& o) { o.base_frames = false; }},
-      {"QSR (similar patches' prior)", [](psr::Qsr_options& o) { o.similar_prior = true; }},
+      {"QSR (isotropic kernel)", [](psr::Qsr_options& o) { o.evaluation.anisotropic_kernel = false; }},
+      {"QSR (no waves)", [](psr::Qsr_options& o) { o.evaluation.wave_kernel = false; }},
+      {"QSR (paper's frames)", [](psr::Qsr_options& o) { o.evaluation.base_frames = false; }},
+      {"QSR (similar patches' prior)", [](psr::Qsr_options& o) { o.evaluation.similar_prior = true; }},
       {"QSR (merged similar samples)", [](psr::Qsr_options& o) { o.merge_similar_samples = true; }}};
   return variants;
 }
@@ -574,7 +574,7 @@ void diagnose(const Config& cfg)
     psr::Qsr_options o = cfg.qsr;
     o.threads = cfg.threads;
     o.output_size = 4 * c.input.size();
-    o.observer = &d;
+    o.evaluation.observer = &d;
     std::vector<double> in;
     for(const psr::Oriented_point& p : c.input)
       in.push_back(c.shape->distance(p.p));

@@ -135,11 +135,11 @@ TEST(EndToEnd, MergedSimilarSamplesOnWiderPatchesRecoverTheDetail)
 TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
 {
   psr::Qsr_options iso;
-  iso.anisotropic_kernel = false;
+  iso.evaluation.anisotropic_kernel = false;
   psr::Qsr_options no_waves;
-  no_waves.wave_kernel = false;
+  no_waves.evaluation.wave_kernel = false;
   psr::Qsr_options paper;
-  paper.base_frames = false;
+  paper.evaluation.base_frames = false;
   const Outcome ridges = evaluate("sinusoid-plane", 5000, 4.);
   const Outcome ridges_iso = evaluate("sinusoid-plane", 5000, 4., iso);
   const Outcome ridges_paper = evaluate("sinusoid-plane", 5000, 4., paper);
@@ -168,7 +168,7 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
   EXPECT_LT(o.qsr.coverage, o.input.coverage);
   // nor take its noise for waves
   psr::Qsr_options no_waves;
-  no_waves.wave_kernel = false;
+  no_waves.evaluation.wave_kernel = false;
   EXPECT_LT(o.qsr.accuracy, 1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
   EXPECT_LT(o.qsr.accuracy, 1.5 * o.local_fit.accuracy);
   EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99);
@@ -183,7 +183,7 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
 TEST(EndToEnd, SimilarPatchesThatDoNotHelpAreNotUsed)
 {
   psr::Qsr_options prior;
-  prior.similar_prior = true;
+  prior.evaluation.similar_prior = true;
   for(double noise : {0.0001, 0.001})
   {
     const Outcome o = evaluate("smooth-torus", 4000, 4., {}, noise);

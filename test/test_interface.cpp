@@ -1,6 +1,7 @@
 // The public function: named parameters, errors, cancellation, determinism.
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Point_set_3.h>
 #include <CGAL/property_map.h>
 #include <CGAL/super_resolve_point_set.h>
 
@@ -8,6 +9,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 
 namespace {
@@ -289,6 +291,65 @@ TEST(Interface, IdenticalForOneAndTwoThreadsAndSequential)
     ASSERT_EQ(a[i].second, b[i].second) << i;
     ASSERT_EQ(b[i].first, c[i].first) << i;
     ASSERT_EQ(a[i].first, d[i].first) << i;
+  }
+}
+
+// The one door's conveniences: CGAL's and this package's named parameters in any order once the chain
+// starts from this package's parameters::, an empty std::optional as an absent parameter, and a
+// CGAL::Point_set_3's own point and normal maps by default; a Point_set_3 without normals is refused.
+TEST(Interface, ParametersInAnyOrderAndPointSet3Maps)
+{
+  const auto in = bumpy_sphere(1500, 3);
+  PSR::Super_resolution_report r0, r1, r2;
+  const auto a = run(
+      in, PSR::parameters::patch_radius(0.3).number_of_output_points(2000).report(&r0).point_map(pm).normal_map(nm));
+  const auto b = run(in, PSR::parameters::default_values()
+                             .point_map(pm)
+                             .number_of_output_points(2000)
+                             .normal_map(nm)
+                             .report(&r1)
+                             .patch_radius(0.3));
+  ASSERT_EQ(a.size(), 2000u);
+  EXPECT_EQ(r0.patch_radius, 0.3);
+  EXPECT_EQ(r1.patch_radius, 0.3);
+  ASSERT_EQ(a, b);
+  // an empty optional is an absent parameter (the default radius), a full one a given one
+  const auto c = run(in, PSR::parameters::patch_radius(std::optional<double>())
+                             .number_of_output_points(2000)
+                             .report(&r2)
+                             .point_map(pm)
+                             .normal_map(nm));
+  EXPECT_FALSE(c.empty());
+  EXPECT_NE(r2.patch_radius, 0.3);
+  EXPECT_GT(r2.patch_radius, 0);
+  EXPECT_EQ(run(in, PSR::parameters::patch_radius(std::optional<double>(0.3))
+                        .number_of_output_points(2000)
+                        .point_map(pm)
+                        .normal_map(nm)),
+            a);
+  EXPECT_INVALID_PARAMETER(
+      run(in, PSR::parameters::patch_radius(std::optional<double>(0.)).point_map(pm).normal_map(nm)), "patch_radius");
+
+  CGAL::Point_set_3<K::Point_3> ps;
+  ps.add_normal_map();
+  for(const PN& p : in)
+    ps.insert(p.first, p.second);
+  std::vector<PN> d;
+  CGAL::super_resolve_point_set<CGAL::Parallel_tag>(ps, std::back_inserter(d),
+                                                    PSR::parameters::patch_radius(0.3).number_of_output_points(2000));
+  EXPECT_EQ(d, a);
+  CGAL::Point_set_3<K::Point_3> bare;
+  for(const PN& p : in)
+    bare.insert(p.first);
+  try
+  {
+    std::vector<PN> e;
+    CGAL::super_resolve_point_set<CGAL::Parallel_tag>(bare, std::back_inserter(e));
+    ADD_FAILURE() << "no exception";
+  }
+  catch(const PSR::Invalid_input& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("no normal map"), std::string::npos) << e.what();
   }
 }
 

@@ -29,12 +29,15 @@
 #include <iterator>
 #include <limits>
 #include <new>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <utility>
 #include <vector>
 
 namespace CGAL {
+
+template <typename Point, typename Vector> class Point_set_3;
 
 /// \cond SKIP_IN_MANUAL
 namespace Point_set_super_resolution {
@@ -78,27 +81,6 @@ struct Settings
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
 };
-
-inline void check_settings(const Settings& s)
-{
-  auto finite_nonneg = [](double x) { return std::isfinite(x) && x >= 0; };
-  if(!finite_nonneg(s.patch_radius))
-    throw Invalid_parameter("patch_radius", "must be a positive finite number (or 0 for the default)");
-  if(!finite_nonneg(s.similarity_radius))
-    throw Invalid_parameter("similarity_radius", "must be a positive finite number (or 0 for the default)");
-  if(s.lr_side < 0 || s.lr_side == 1 || s.lr_side > 64)
-    throw Invalid_parameter("number_of_low_resolution_bins", "the grid side must be in [2, 64] (or 0 for the default)");
-  if(s.sr_side < 0 || s.sr_side == 1 || s.sr_side > 256)
-    throw Invalid_parameter("number_of_super_resolution_bins",
-                            "the grid side must be in [2, 256] (or 0 for the default)");
-  if(s.lr_side > 0 && s.sr_side > 0 && s.sr_side < s.lr_side)
-    throw Invalid_parameter("number_of_super_resolution_bins",
-                            "must not be smaller than number_of_low_resolution_bins");
-  if(s.max_similar > 4096)
-    throw Invalid_parameter("maximum_number_of_similar_patches", "must be at most 4096");
-  if(s.threads < 0)
-    throw Invalid_parameter("number_of_threads", "must be positive (or 0 for all available)");
-}
 
 /// `x` with its six significant digits, for messages (a scan may be in metres or in micrometres).
 inline std::string significant(double x)
@@ -672,7 +654,6 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
                           const std::function<bool(double)>& callback, Super_resolution_report& report,
                           std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
 {
-  check_settings(s);
   if(s.threads == 0)
     s.threads = available_threads();
   std::vector<Vec3> pts, nrm;
@@ -753,6 +734,97 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   return done;
 }
 
+/// Whether `PointRange` carries normals that CGAL's named-parameter helper takes by default: a
+/// `CGAL::Point_set_3` (its normal map, if it has one: check_default_normal_map()).
+template <typename PointRange> struct Has_default_normal_map : std::false_type
+{};
+template <typename Point, typename Vector> struct Has_default_normal_map<Point_set_3<Point, Vector>> : std::true_type
+{};
+template <typename PointRange> void check_default_normal_map(const PointRange&) {}
+template <typename Point, typename Vector> void check_default_normal_map(const Point_set_3<Point, Vector>& points)
+{
+  if(!points.has_normal_map())
+    throw Invalid_input("the Point_set_3 has no normal map: add oriented normals (add_normal_map(), then e.g. "
+                        "CGAL::jet_estimate_normals() and CGAL::mst_orient_normals()) or give a normal_map");
+}
+
+/// A named parameter's value as given (a `std::optional` of it is unwrapped: empty means absent), or
+/// nothing when absent.
+template <typename T, typename K> std::optional<T> given_value(const K& k)
+{
+  return static_cast<T>(k);
+}
+template <typename T, typename K> std::optional<T> given_value(const std::optional<K>& k)
+{
+  return k ? std::optional<T>(static_cast<T>(*k)) : std::nullopt;
+}
+template <typename T, typename NamedParameters, typename Tag>
+std::optional<T> given_parameter(const NamedParameters& np, Tag tag)
+{
+  if constexpr(CGAL::parameters::is_default_parameter<NamedParameters, Tag>::value)
+    return std::nullopt;
+  else
+    return given_value<T>(CGAL::parameters::get_parameter(np, tag));
+}
+
+/// The settings of `CGAL::super_resolve_point_set()` from its named parameters, checked: the one place
+/// they are read. A parameter that is absent takes its automatic value (0 in the settings); one that is
+/// given must be valid, 0 included.
+template <typename ConcurrencyTag, typename NamedParameters> Settings read_settings(const NamedParameters& np)
+{
+  using CGAL::parameters::choose_parameter;
+  using CGAL::parameters::get_parameter;
+  Settings s;
+  s.threads = 0; // absent: all cores (Sequential_tag: one)
+  const auto length = [](const char* name, std::optional<double> v, double& to) {
+    if(!v)
+      return;
+    if(!(*v > 0) || !std::isfinite(*v))
+      throw Invalid_parameter(name, "must be a positive finite number, got " + significant(*v));
+    to = *v;
+  };
+  // an integer in [lo, hi] (beyond hi too when hi < 0), or what the message says
+  const auto integer = [](const char* name, std::optional<long long> v, long long lo, long long hi,
+                          const std::string& what, auto& to) {
+    if(!v)
+      return;
+    if(*v < lo || (hi >= 0 && *v > hi))
+      throw Invalid_parameter(name, what + std::to_string(*v));
+    to = static_cast<std::remove_reference_t<decltype(to)>>(*v);
+  };
+  length("patch_radius", given_parameter<double>(np, internal_np::patch_radius), s.patch_radius);
+  length("similarity_radius", given_parameter<double>(np, internal_np::similarity_radius), s.similarity_radius);
+  integer("number_of_low_resolution_bins", given_parameter<long long>(np, internal_np::number_of_low_resolution_bins),
+          2, 64, "the grid side must be in [2, 64], got ", s.lr_side);
+  integer("number_of_super_resolution_bins",
+          given_parameter<long long>(np, internal_np::number_of_super_resolution_bins), 2, 256,
+          "the grid side must be in [2, 256], got ", s.sr_side);
+  if(s.lr_side > 0 && s.sr_side > 0 && s.sr_side < s.lr_side)
+    throw Invalid_parameter("number_of_super_resolution_bins",
+                            "must not be smaller than number_of_low_resolution_bins");
+  integer("maximum_number_of_similar_patches",
+          given_parameter<long long>(np, internal_np::maximum_number_of_similar_patches), 0, 4096,
+          "must be in [0, 4096], got ", s.max_similar);
+  integer("number_of_output_points", given_parameter<long long>(np, CGAL::internal_np::number_of_output_points), 0, -1,
+          "must not be negative, got ", s.output_count);
+  integer("number_of_threads", given_parameter<long long>(np, internal_np::number_of_threads), 0, 4096,
+          "must be in [0, 4096], got ", s.threads);
+  if(std::is_same<ConcurrencyTag, Sequential_tag>::value)
+    s.threads = 1;
+  s.robust = choose_parameter(get_parameter(np, internal_np::robust), true);
+  s.registration = choose_parameter(get_parameter(np, internal_np::registration), true);
+  s.merge_similar_samples = choose_parameter(get_parameter(np, internal_np::merge_similar_samples), false);
+  const Evaluation_switches e =
+      choose_parameter(get_parameter(np, internal_np::evaluation_switches), Evaluation_switches());
+  s.kernel_heights = e.kernel_heights;
+  s.anisotropic_kernel = e.anisotropic_kernel;
+  s.wave_kernel = e.wave_kernel;
+  s.base_frames = e.base_frames;
+  s.similar_prior = e.similar_prior;
+  s.observer = e.observer;
+  return s;
+}
+
 } // namespace internal
 } // namespace Point_set_super_resolution
 /// \endcond
@@ -787,20 +859,22 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
 
    \param points input point range
    \param output iterator where the output points and their normals are written
-   \param np an optional sequence of named parameters among the ones listed below. The parameters of
-   this package come from `CGAL::Point_set_super_resolution::parameters` and must come first in the
-   chain; those of \cgal follow them.
+   \param np an optional sequence of named parameters among the ones listed below. A chain that starts
+   from `CGAL::Point_set_super_resolution::parameters` takes this package's parameters and \cgal's in
+   any order; a chain of `CGAL::parameters` takes \cgal's alone.
 
    \cgalNamedParamsBegin
      \cgalParamNBegin{point_map}
        \cgalParamDescription{a property map associating points to the elements of the point set `points`}
        \cgalParamType{a model of `ReadablePropertyMap` whose value type is `geom_traits::Point_3`}
-       \cgalParamDefault{`CGAL::Identity_property_map<geom_traits::Point_3>`}
+       \cgalParamDefault{`CGAL::Identity_property_map<geom_traits::Point_3>`; the point map of a `CGAL::Point_set_3`}
      \cgalParamNEnd
      \cgalParamNBegin{normal_map}
        \cgalParamDescription{a property map associating oriented normals to the elements of `points`}
        \cgalParamType{a model of `ReadablePropertyMap` whose value type is `geom_traits::Vector_3`}
-       \cgalParamExtra{required}
+       \cgalParamDefault{the normal map of a `CGAL::Point_set_3` (refused with `Invalid_input` if it has
+                         none)}
+       \cgalParamExtra{required for other ranges (a compile-time error without it)}
      \cgalParamNEnd
      \cgalParamNBegin{patch_radius}
        \cgalParamDescription{the radius `r` of the patches: the half-width of the descriptor grids
@@ -939,81 +1013,25 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   typedef typename Kernel::Vector_3 Vector;
 
   // (NP_helper::has_normal_map() changed its signature in CGAL 6; this form works in 5.5 and 6)
-  static_assert(!parameters::is_default_parameter<NamedParameters, internal_np::normal_t>::value,
+  constexpr bool normals_given = !parameters::is_default_parameter<NamedParameters, internal_np::normal_t>::value;
+  static_assert(normals_given || PSR::internal::Has_default_normal_map<PointRange>::value,
                 "Error: super_resolve_point_set() needs oriented normals: give a normal_map");
+#ifndef _OPENMP
+  static_assert(!std::is_same<ConcurrencyTag, Parallel_tag>::value,
+                "Error: super_resolve_point_set<Parallel_tag>() needs OpenMP (compile with it, e.g. link "
+                "OpenMP::OpenMP_CXX), or use Sequential_tag");
+#endif
+  if constexpr(!normals_given)
+    PSR::internal::check_default_normal_map(points);
 
   PointMap point_map = NP_helper::get_const_point_map(points, np);
   NormalMap normal_map = NP_helper::get_normal_map(points, np);
 
-  // A parameter that is absent takes its automatic value (0 in the settings); one that is given must
-  // be valid, 0 included.
-  PSR::internal::Settings s;
-  auto given = [](auto tag_is_default) { return !decltype(tag_is_default)::value; };
-  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::patch_radius_t>()))
-  {
-    s.patch_radius = choose_parameter(get_parameter(np, PSR::internal_np::patch_radius), 0.);
-    if(!(s.patch_radius > 0) || !std::isfinite(s.patch_radius))
-      throw PSR::Invalid_parameter("patch_radius", "must be a positive finite number, got " +
-                                                       PSR::internal::significant(s.patch_radius));
-  }
-  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::similarity_radius_t>()))
-  {
-    s.similarity_radius = choose_parameter(get_parameter(np, PSR::internal_np::similarity_radius), 0.);
-    if(!(s.similarity_radius > 0) || !std::isfinite(s.similarity_radius))
-      throw PSR::Invalid_parameter("similarity_radius", "must be a positive finite number, got " +
-                                                            PSR::internal::significant(s.similarity_radius));
-  }
-  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::number_of_low_resolution_bins_t>()))
-  {
-    const long long v =
-        static_cast<long long>(choose_parameter(get_parameter(np, PSR::internal_np::number_of_low_resolution_bins), 0));
-    if(v < 2 || v > 64)
-      throw PSR::Invalid_parameter("number_of_low_resolution_bins",
-                                   "the grid side must be in [2, 64], got " + std::to_string(v));
-    s.lr_side = static_cast<int>(v);
-  }
-  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::number_of_super_resolution_bins_t>()))
-  {
-    const long long v = static_cast<long long>(
-        choose_parameter(get_parameter(np, PSR::internal_np::number_of_super_resolution_bins), 0));
-    if(v < 2 || v > 256)
-      throw PSR::Invalid_parameter("number_of_super_resolution_bins",
-                                   "the grid side must be in [2, 256], got " + std::to_string(v));
-    s.sr_side = static_cast<int>(v);
-  }
-  if(given(parameters::is_default_parameter<NamedParameters, PSR::internal_np::maximum_number_of_similar_patches_t>()))
-  {
-    const long long v = static_cast<long long>(
-        choose_parameter(get_parameter(np, PSR::internal_np::maximum_number_of_similar_patches), 16));
-    if(v < 0 || v > 4096)
-      throw PSR::Invalid_parameter("maximum_number_of_similar_patches",
-                                   "must be in [0, 4096], got " + std::to_string(v));
-    s.max_similar = static_cast<std::size_t>(v);
-  }
-  if(given(parameters::is_default_parameter<NamedParameters, internal_np::number_of_output_points_t>()))
-  {
-    const long long v =
-        static_cast<long long>(choose_parameter(get_parameter(np, internal_np::number_of_output_points), 0));
-    if(v < 0)
-      throw PSR::Invalid_parameter("number_of_output_points", "must not be negative, got " + std::to_string(v));
-    s.output_count = static_cast<std::size_t>(v);
-  }
-  s.robust = choose_parameter(get_parameter(np, PSR::internal_np::robust), true);
-  s.registration = choose_parameter(get_parameter(np, PSR::internal_np::registration), true);
-  s.merge_similar_samples = choose_parameter(get_parameter(np, PSR::internal_np::merge_similar_samples), false);
-  {
-    const long long v =
-        static_cast<long long>(choose_parameter(get_parameter(np, PSR::internal_np::number_of_threads), 0));
-    if(v < 0 || v > 4096)
-      throw PSR::Invalid_parameter("number_of_threads", "must be in [0, 4096], got " + std::to_string(v));
-    s.threads = static_cast<int>(v);
-  }
+  const PSR::internal::Settings s = PSR::internal::read_settings<ConcurrencyTag>(np);
   PSR::Super_resolution_report* report_ptr = choose_parameter(get_parameter(np, PSR::internal_np::report),
                                                               static_cast<PSR::Super_resolution_report*>(nullptr));
   const std::function<bool(double)> callback =
       choose_parameter(get_parameter(np, internal_np::callback), std::function<bool(double)>());
-  if(std::is_same<ConcurrencyTag, Sequential_tag>::value)
-    s.threads = 1;
 
   std::vector<PSR::internal::Vec3> pts, nrm;
   pts.reserve(points.size());

@@ -7,7 +7,7 @@
 
 #include "psr/cli.h"
 
-#include <CGAL/super_resolve_point_set.h>
+#include "psr/qsr.h"
 
 #include <cstdint>
 #include <cstdlib>
@@ -29,17 +29,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       return 0;
     if(t.input.empty() || t.output.empty() || t.input == t.output)
       std::abort();
-    namespace PSRI = CGAL::Point_set_super_resolution::internal;
-    PSRI::Settings s;
-    s.patch_radius = t.qsr.patch_radius;
-    s.similarity_radius = t.qsr.similarity_radius;
-    s.lr_side = static_cast<int>(t.qsr.lr_bins);
-    s.sr_side = static_cast<int>(t.qsr.sr_bins);
-    s.max_similar = t.qsr.max_similar;
-    s.threads = t.qsr.threads;
     try
     {
-      PSRI::check_settings(s);
+      psr::check_options(t.qsr); // as CGAL::super_resolve_point_set() reads them
     }
     catch(const CGAL::Point_set_super_resolution::Invalid_parameter& e)
     {

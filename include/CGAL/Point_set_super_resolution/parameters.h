@@ -9,6 +9,7 @@
 #include <CGAL/Named_function_parameters.h>
 
 #include <cstddef>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -163,7 +164,28 @@ enum report_t
 {
   report
 };
+enum evaluation_switches_t
+{
+  evaluation_switches
+};
 } // namespace internal_np
+
+namespace internal {
+struct Stage_observer;
+
+/// Not documented: the evaluation's switches (the benchmark's ablation rows and the observer of its
+/// `--diagnose` budget), given with the internal named parameter `evaluation_switches`. The defaults are
+/// the method; the observer does not change the result.
+struct Evaluation_switches
+{
+  bool kernel_heights = true;     ///< false: local linear heights of all similar patches' samples merged
+  bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic
+  bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel
+  bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper
+  bool similar_prior = false;     ///< true: the similar patches' samples as the kernel's prior mean
+  Stage_observer* observer = nullptr;
+};
+} // namespace internal
 
 /// \ingroup PkgPointSetSuperResolutionRef
 /// A chain of named parameters of `CGAL::super_resolve_point_set()`. It is a
@@ -173,7 +195,11 @@ enum report_t
 /// namespace PSR = CGAL::Point_set_super_resolution::parameters;
 /// PSR::patch_radius(0.5).similarity_radius(0.01).point_map(pm).normal_map(nm)
 /// \endcode
-/// The parameters of this package must come first in the chain.
+/// Once a chain starts from this package's `parameters::`, its parameters and \cgal's follow in any
+/// order (`PSR::parameters::patch_radius(r).point_map(pm).robust(false)`); a chain of \cgal's
+/// `CGAL::parameters::` alone is accepted too, but cannot take this package's parameters. Each of them may also be
+/// given as a `std::optional` of its type, empty meaning absent (the default), for a wrapper that forwards settings of
+/// its own.
 template <typename T, typename Tag, typename Base = CGAL::internal_np::No_property>
 struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
 {
@@ -198,7 +224,37 @@ struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
                               CGAL_PSR_add_named_parameter(number_of_threads_t, number_of_threads)
                                   CGAL_PSR_add_named_parameter(merge_similar_samples_t, merge_similar_samples)
                                       CGAL_PSR_add_named_parameter(report_t, report)
+                                          CGAL_PSR_add_named_parameter(evaluation_switches_t, evaluation_switches)
 #undef CGAL_PSR_add_named_parameter
+
+  // CGAL's own named parameters (CGAL's list, in 5.5 and 6), returning this package's chain so that its
+  // parameters can follow them in any order
+#define CGAL_PSR_add_cgal_parameter(X, Y, Z)                                                                           \
+  template <typename K> Named_parameters<K, CGAL::internal_np::X, self> Z(const K& k) const                            \
+  {                                                                                                                    \
+    return Named_parameters<K, CGAL::internal_np::X, self>(k, *this);                                                  \
+  }
+#define CGAL_add_named_parameter(X, Y, Z) CGAL_PSR_add_cgal_parameter(X, Y, Z)
+#define CGAL_add_named_parameter_with_compatibility(X, Y, Z) CGAL_PSR_add_cgal_parameter(X, Y, Z)
+#define CGAL_add_extra_named_parameter_with_compatibility(X, Y, Z) CGAL_PSR_add_cgal_parameter(X, Y, Z)
+#define CGAL_add_named_parameter_with_compatibility_cref_only(X, Y, Z)                                                 \
+  template <typename K>                                                                                                \
+  Named_parameters<std::reference_wrapper<const K>, CGAL::internal_np::X, self> Z(const K& k) const                    \
+  {                                                                                                                    \
+    return Named_parameters<std::reference_wrapper<const K>, CGAL::internal_np::X, self>(std::cref(k), *this);         \
+  }
+#define CGAL_add_named_parameter_with_compatibility_ref_only(X, Y, Z)                                                  \
+  template <typename K> Named_parameters<std::reference_wrapper<K>, CGAL::internal_np::X, self> Z(K& k) const          \
+  {                                                                                                                    \
+    return Named_parameters<std::reference_wrapper<K>, CGAL::internal_np::X, self>(std::ref(k), *this);                \
+  }
+#include <CGAL/STL_Extension/internal/parameters_interface.h>
+#undef CGAL_add_named_parameter
+#undef CGAL_add_named_parameter_with_compatibility
+#undef CGAL_add_extra_named_parameter_with_compatibility
+#undef CGAL_add_named_parameter_with_compatibility_cref_only
+#undef CGAL_add_named_parameter_with_compatibility_ref_only
+#undef CGAL_PSR_add_cgal_parameter
 };
 
 namespace parameters {
@@ -218,6 +274,7 @@ CGAL_PSR_add_free_parameter(patch_radius_t, patch_radius)
                             CGAL_PSR_add_free_parameter(number_of_threads_t, number_of_threads)
                                 CGAL_PSR_add_free_parameter(merge_similar_samples_t, merge_similar_samples)
                                     CGAL_PSR_add_free_parameter(report_t, report)
+                                        CGAL_PSR_add_free_parameter(evaluation_switches_t, evaluation_switches)
 #undef CGAL_PSR_add_free_parameter
 
     /// An empty chain to start from, so that every parameter can be appended with member syntax.

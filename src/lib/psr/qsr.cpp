@@ -3,7 +3,10 @@
 
 #include "psr/qsr.h"
 
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/super_resolve_point_set.h>
+
+#include <boost/function_output_iterator.hpp>
 
 namespace psr {
 
@@ -23,44 +26,68 @@ double orientation_conflict_fraction(const Oriented_points& points)
   return PSRI::orientation_conflict_fraction(p, n, index, PSRI::available_threads());
 }
 
+namespace {
+
+typedef CGAL::Exact_predicates_inexact_constructions_kernel Kernel;
+
+/// Readable property maps of an Oriented_point's position and normal, as the kernel's types.
+struct Position_map
+{
+  typedef Oriented_point key_type;
+  typedef Kernel::Point_3 value_type;
+  typedef value_type reference;
+  typedef boost::readable_property_map_tag category;
+  friend value_type get(Position_map, const Oriented_point& q) { return value_type(q.p.x(), q.p.y(), q.p.z()); }
+};
+struct Normal_map
+{
+  typedef Oriented_point key_type;
+  typedef Kernel::Vector_3 value_type;
+  typedef value_type reference;
+  typedef boost::readable_property_map_tag category;
+  friend value_type get(Normal_map, const Oriented_point& q) { return value_type(q.n.x(), q.n.y(), q.n.z()); }
+};
+
+/// Calls `f` with the named parameters of `o` (those it leaves absent, absent).
+template <typename F> void with_named_parameters(const Qsr_options& o, Report* report, F&& f)
+{
+  namespace PSRP = CGAL::Point_set_super_resolution::parameters;
+  f(PSRP::patch_radius(o.patch_radius)
+        .similarity_radius(o.similarity_radius)
+        .number_of_low_resolution_bins(o.lr_bins)
+        .number_of_super_resolution_bins(o.sr_bins)
+        .maximum_number_of_similar_patches(o.max_similar)
+        .robust(o.robust)
+        .registration(o.registration)
+        .merge_similar_samples(o.merge_similar_samples)
+        .number_of_threads(o.threads)
+        .report(report)
+        .evaluation_switches(o.evaluation)
+        .number_of_output_points(o.output_size)
+        .callback(o.callback)
+        .point_map(Position_map())
+        .normal_map(Normal_map()));
+}
+
+} // namespace
+
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o, Report* report)
 {
-  namespace PSRI = CGAL::Point_set_super_resolution::internal;
-  std::vector<PSRI::Vec3> pts, nrm, out_p, out_n;
-  pts.reserve(input.size());
-  nrm.reserve(input.size());
-  for(const Oriented_point& p : input)
-  {
-    pts.push_back(p.p);
-    nrm.push_back(p.n);
-  }
-  // the same entry point as CGAL::super_resolve_point_set(), where 0 selects the automatic value
-  PSRI::Settings s;
-  s.patch_radius = o.patch_radius;
-  s.similarity_radius = o.similarity_radius;
-  s.lr_side = static_cast<int>(o.lr_bins);
-  s.sr_side = static_cast<int>(o.sr_bins);
-  s.max_similar = o.max_similar;
-  s.output_count = o.output_size;
-  s.robust = o.robust;
-  s.registration = o.registration;
-  s.kernel_heights = o.kernel_heights;
-  s.anisotropic_kernel = o.anisotropic_kernel;
-  s.wave_kernel = o.wave_kernel;
-  s.base_frames = o.base_frames;
-  s.similar_prior = o.similar_prior;
-  s.merge_similar_samples = o.merge_similar_samples;
-  s.threads = o.threads;
-  s.observer = o.observer;
-  Report local;
-  Report& r = report ? *report : local;
   Oriented_points result;
-  if(!PSRI::super_resolve(pts, nrm, s, o.callback, r, out_p, out_n))
-    return result;
-  result.reserve(out_p.size());
-  for(std::size_t i = 0; i < out_p.size(); ++i)
-    result.push_back(Oriented_point{out_p[i], out_n[i]});
+  auto out = boost::make_function_output_iterator([&](const std::pair<Kernel::Point_3, Kernel::Vector_3>& q) {
+    result.push_back(
+        Oriented_point{Vec3(q.first.x(), q.first.y(), q.first.z()), Vec3(q.second.x(), q.second.y(), q.second.z())});
+  });
+  with_named_parameters(o, report,
+                        [&](const auto& np) { CGAL::super_resolve_point_set<CGAL::Parallel_tag>(input, out, np); });
   return result;
+}
+
+void check_options(const Qsr_options& o)
+{
+  with_named_parameters(o, nullptr, [](const auto& np) {
+    CGAL::Point_set_super_resolution::internal::read_settings<CGAL::Parallel_tag>(np);
+  });
 }
 
 } // namespace psr

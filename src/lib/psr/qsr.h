@@ -1,7 +1,8 @@
 // Copyright (c) 2026 The Point_set_super_resolution authors.
 // SPDX-License-Identifier: GPL-3.0-or-later
 //
-// CGAL::super_resolve_point_set() compiled once, for the tool, the benchmark and the tests.
+// CGAL::super_resolve_point_set() compiled once, for the tool, the benchmark and the tests: every one of
+// them goes through the public function, whose named parameters are read and checked in one place.
 
 #ifndef PSR_QSR_H
 #define PSR_QSR_H
@@ -11,37 +12,26 @@
 #include <CGAL/Point_set_super_resolution/parameters.h>
 
 #include <functional>
-
-namespace CGAL {
-namespace Point_set_super_resolution {
-namespace internal {
-struct Stage_observer;
-}
-} // namespace Point_set_super_resolution
-} // namespace CGAL
+#include <optional>
 
 namespace psr {
 
+/// The named parameters of CGAL::super_resolve_point_set(), each absent (its automatic value) unless set.
 struct Qsr_options
 {
-  double patch_radius = 0;      ///< 0: default
-  double similarity_radius = 0; ///< 0: default
-  unsigned int lr_bins = 0;     ///< grid side, 0: default
-  unsigned int sr_bins = 0;     ///< grid side, 0: default
-  unsigned int max_similar = 16;
-  std::size_t output_size = 0; ///< 0: natural density
-  bool robust = true;
-  bool registration = true;
-  bool kernel_heights = true;         ///< false: local linear heights of all similar patches' samples merged (ablation)
-  bool anisotropic_kernel = true;     ///< false: the kernel of the fine heights always isotropic (ablation)
-  bool wave_kernel = true;            ///< false: no waves of a periodic detail in the kernel (ablation)
-  bool base_frames = true;            ///< false: quadric frames over the patch radius, as in the paper (ablation)
-  bool similar_prior = false;         ///< true: the similar patches' samples as the kernel's prior mean (ablation)
-  bool merge_similar_samples = false; ///< the named parameter merge_similar_samples
-  int threads = 0;                    ///< 0: all cores
-  std::function<bool(double)> callback;
-  /// sees the intermediate results (the benchmark's --diagnose); does not change the result
-  CGAL::Point_set_super_resolution::internal::Stage_observer* observer = nullptr;
+  std::optional<double> patch_radius;      ///< patch_radius
+  std::optional<double> similarity_radius; ///< similarity_radius
+  std::optional<unsigned int> lr_bins;     ///< number_of_low_resolution_bins
+  std::optional<unsigned int> sr_bins;     ///< number_of_super_resolution_bins
+  unsigned int max_similar = 16;           ///< maximum_number_of_similar_patches
+  std::optional<std::size_t> output_size;  ///< number_of_output_points (absent: the natural density)
+  bool robust = true;                      ///< robust
+  bool registration = true;                ///< registration
+  bool merge_similar_samples = false;      ///< merge_similar_samples
+  int threads = 0;                         ///< number_of_threads, 0: all cores
+  std::function<bool(double)> callback;    ///< callback
+  /// the ablation's switches and the --diagnose observer (the internal named parameter evaluation_switches)
+  CGAL::Point_set_super_resolution::internal::Evaluation_switches evaluation;
 };
 
 typedef CGAL::Point_set_super_resolution::Super_resolution_report Report;
@@ -51,8 +41,13 @@ typedef CGAL::Point_set_super_resolution::Super_resolution_report Report;
 /// coordinates and non-zero normals.
 double orientation_conflict_fraction(const Oriented_points& points);
 
-/// Runs QSR on `input`; throws CGAL::Point_set_super_resolution::Super_resolution_error on bad input.
+/// Runs CGAL::super_resolve_point_set() on `input`; throws CGAL::Point_set_super_resolution::Super_resolution_error
+/// on bad input or parameters.
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& options, Report* report = nullptr);
+
+/// Reads the options as CGAL::super_resolve_point_set() reads its named parameters, without running it:
+/// throws CGAL::Point_set_super_resolution::Invalid_parameter where the function would.
+void check_options(const Qsr_options& options);
 
 } // namespace psr
 
