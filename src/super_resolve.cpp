@@ -64,7 +64,8 @@ int main(int argc, char** argv)
   try
   {
     const auto t0 = std::chrono::steady_clock::now();
-    psr::check_writable(output); // before the work, not after it
+    if(!t.explain)
+      psr::check_writable(output); // before the work, not after it
     psr::Read_result in = psr::read_point_set(input);
     if(in.points.empty())
       throw psr::File_error(psr::no_point_message(in, input));
@@ -74,6 +75,16 @@ int main(int argc, char** argv)
     for(const std::string& message : psr::prepare_points(in, t.remove_outliers, input))
       if(!quiet)
         std::cout << message << "\n";
+    if(t.explain)
+    {
+      const psr::Report r = psr::estimate_parameters(in.points, o);
+      for(const auto& why : r.parameter_reasons)
+        std::cout << why.first << ": " << why.second << "\n";
+      std::cout << "chosen: patch_radius " << r.patch_radius << ", similarity_radius " << r.similarity_radius
+                << ", bins " << r.number_of_low_resolution_bins << " -> " << r.number_of_super_resolution_bins
+                << ", kernel length " << r.kernel_length << "\n";
+      return 0;
+    }
     int last_percent = -1;
     o.callback = [&](double f) {
       if(tty)

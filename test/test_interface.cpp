@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
 #include <optional>
 #include <random>
 
@@ -351,6 +352,41 @@ TEST(Interface, ParametersInAnyOrderAndPointSet3Maps)
   {
     EXPECT_NE(std::string(e.what()).find("no normal map"), std::string::npos) << e.what();
   }
+}
+
+// estimate_super_resolution_parameters(): the parameters a run chooses, each with its reason; given back,
+// they give the same output as the run that chose them, and are then reported as given
+TEST(Interface, EstimatedParametersGivenBackGiveTheSameOutput)
+{
+  const auto in = bumpy_sphere(1500, 4);
+  const auto np = PSR::parameters::number_of_output_points(2000).point_map(pm).normal_map(nm);
+  const PSR::Super_resolution_report e = CGAL::estimate_super_resolution_parameters<CGAL::Parallel_tag>(in, np);
+  std::map<std::string, std::string> why(e.parameter_reasons.begin(), e.parameter_reasons.end());
+  for(const char* p : {"patch_radius", "number_of_low_resolution_bins", "similarity_radius",
+                       "number_of_super_resolution_bins", "robust", "kernel"})
+    EXPECT_TRUE(why.count(p) && !why[p].empty() && why[p] != "given") << p;
+  EXPECT_NE(why["patch_radius"].find("3 average spacings"), std::string::npos) << why["patch_radius"];
+  EXPECT_GT(e.patch_radius, 0);
+  EXPECT_GT(e.similarity_radius, 0);
+  EXPECT_GE(e.number_of_super_resolution_bins, e.number_of_low_resolution_bins);
+  EXPECT_GT(e.kernel_length, 0);
+  EXPECT_TRUE(e.stage_seconds.size() >= 4 && e.stage_seconds.back().first == "similar patches");
+  PSR::Super_resolution_report r;
+  const auto chosen = run(in, np);
+  const auto given = run(in, PSR::parameters::patch_radius(e.patch_radius)
+                                 .similarity_radius(e.similarity_radius)
+                                 .number_of_low_resolution_bins(e.number_of_low_resolution_bins)
+                                 .number_of_super_resolution_bins(e.number_of_super_resolution_bins)
+                                 .report(&r)
+                                 .number_of_output_points(2000)
+                                 .point_map(pm)
+                                 .normal_map(nm));
+  ASSERT_EQ(chosen.size(), 2000u);
+  EXPECT_EQ(chosen, given);
+  std::map<std::string, std::string> why_given(r.parameter_reasons.begin(), r.parameter_reasons.end());
+  for(const char* p :
+      {"patch_radius", "number_of_low_resolution_bins", "similarity_radius", "number_of_super_resolution_bins"})
+    EXPECT_EQ(why_given[p], "given") << p;
 }
 
 // merge_similar_samples: reported, deterministic for any thread count, monotone progress to 1

@@ -108,6 +108,9 @@ expect_error() { # description, expected exit code, args...
 }
 v=$("$tool" --version); rc=$?
 check "--version prints the version ($v)" "[ $rc -eq 0 ] && echo \"\$v\" | grep -Eq '^super_resolve \(Point_set_super_resolution\) [0-9]+\.[0-9]+\.[0-9]+$'"
+out=$("$tool" "$dir/in.xyz" --explain --lr-bins 5 2>&1); rc=$?
+check "--explain gives each parameter's reason and writes nothing" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^patch_radius: 3 average spacings' && echo \"\$out\" | grep -q '^number_of_low_resolution_bins: given' && echo \"\$out\" | grep -q '^similarity_radius: the median' && echo \"\$out\" | grep -q '^number_of_super_resolution_bins: sqrt(K)' && echo \"\$out\" | grep -q '^chosen: patch_radius' && ! echo \"\$out\" | grep -q '^wrote'"
+expect_error "--explain with a baseline method" 2 "$dir/in.xyz" --explain --method apss
 out=$("$tool" "$dir/in.xyz" --output="$dir/eq.xyz" --output-size=100 --threads=0 2>&1); rc=$?
 check "--option=value, and --threads 0 for all cores" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/eq.xyz') -eq 100 ] && echo \"\$out\" | grep -q \"$(nproc) threads\""
 expect_error "a value given to a flag" 2 "$dir/in.xyz" -o "$dir/e3b.xyz" --quiet=1

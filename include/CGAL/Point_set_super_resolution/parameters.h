@@ -12,6 +12,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace CGAL {
@@ -119,6 +120,9 @@ struct Super_resolution_report
   /// "sample elimination to a count" or "sample elimination to a radius" (the package's own)
   std::string resampling_method;
   bool cancelled = false;
+  /// why each parameter has its value, in the order they are chosen: the parameter's name and the
+  /// reason ("given", or the rule and the figures it used)
+  std::vector<std::pair<std::string, std::string>> parameter_reasons;
   // wall times in seconds, in pipeline order
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
@@ -195,11 +199,11 @@ struct Evaluation_switches
 /// namespace PSR = CGAL::Point_set_super_resolution::parameters;
 /// PSR::patch_radius(0.5).similarity_radius(0.01).point_map(pm).normal_map(nm)
 /// \endcode
-/// Once a chain starts from this package's `parameters::`, its parameters and \cgal's follow in any
-/// order (`PSR::parameters::patch_radius(r).point_map(pm).robust(false)`); a chain of \cgal's
-/// `CGAL::parameters::` alone is accepted too, but cannot take this package's parameters. Each of them may also be
-/// given as a `std::optional` of its type, empty meaning absent (the default), for a wrapper that forwards settings of
-/// its own.
+/// Once a chain starts from this package's `parameters::` (which holds \cgal's parameters too), its
+/// parameters and \cgal's follow in any order (`PSR::parameters::patch_radius(r).point_map(pm).robust(false)`); a chain
+/// of \cgal's `CGAL::parameters::` alone is accepted too, but cannot take this package's parameters. Each of them may
+/// also be given as a `std::optional` of its type, empty meaning absent (the default), for a wrapper that forwards
+/// settings of its own.
 template <typename T, typename Tag, typename Base = CGAL::internal_np::No_property>
 struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
 {
@@ -275,6 +279,33 @@ CGAL_PSR_add_free_parameter(patch_radius_t, patch_radius)
                                 CGAL_PSR_add_free_parameter(merge_similar_samples_t, merge_similar_samples)
                                     CGAL_PSR_add_free_parameter(report_t, report)
                                         CGAL_PSR_add_free_parameter(evaluation_switches_t, evaluation_switches)
+
+// CGAL's own named parameters as the start of this package's chain
+#define CGAL_PSR_add_cgal_free_parameter(X, Y, Z)                                                                      \
+  template <typename K> Named_parameters<K, CGAL::internal_np::X> Z(const K& k)                                        \
+  {                                                                                                                    \
+    return Named_parameters<K, CGAL::internal_np::X>(k);                                                               \
+  }
+#define CGAL_add_named_parameter(X, Y, Z) CGAL_PSR_add_cgal_free_parameter(X, Y, Z)
+#define CGAL_add_named_parameter_with_compatibility(X, Y, Z) CGAL_PSR_add_cgal_free_parameter(X, Y, Z)
+#define CGAL_add_extra_named_parameter_with_compatibility(X, Y, Z) CGAL_PSR_add_cgal_free_parameter(X, Y, Z)
+#define CGAL_add_named_parameter_with_compatibility_cref_only(X, Y, Z)                                                 \
+  template <typename K> Named_parameters<std::reference_wrapper<const K>, CGAL::internal_np::X> Z(const K& k)          \
+  {                                                                                                                    \
+    return Named_parameters<std::reference_wrapper<const K>, CGAL::internal_np::X>(std::cref(k));                      \
+  }
+#define CGAL_add_named_parameter_with_compatibility_ref_only(X, Y, Z)                                                  \
+  template <typename K> Named_parameters<std::reference_wrapper<K>, CGAL::internal_np::X> Z(K& k)                      \
+  {                                                                                                                    \
+    return Named_parameters<std::reference_wrapper<K>, CGAL::internal_np::X>(std::ref(k));                             \
+  }
+#include <CGAL/STL_Extension/internal/parameters_interface.h>
+#undef CGAL_add_named_parameter
+#undef CGAL_add_named_parameter_with_compatibility
+#undef CGAL_add_extra_named_parameter_with_compatibility
+#undef CGAL_add_named_parameter_with_compatibility_cref_only
+#undef CGAL_add_named_parameter_with_compatibility_ref_only
+#undef CGAL_PSR_add_cgal_free_parameter
 #undef CGAL_PSR_add_free_parameter
 
     /// An empty chain to start from, so that every parameter can be appended with member syntax.

@@ -35,7 +35,8 @@ const char* const tool_usage =
     "  --no-registration      lift similar patches without registering them\n"
     "  --merge-similar        refit each fine field with its four most similar patches' samples, found\n"
     "                         in every orientation, over wider patches (more accurate on repeated\n"
-    "                         detail; about 20x slower on a 4,000-point bumpy sphere)\n"
+    "                         detail; 5 times slower on a 4,000-point bumpy sphere)\n"
+    "  --explain              print the parameters a run would choose and why, then stop (no -o)\n"
     "  --quiet                print nothing but errors\n"
     "  --version              the version\n"
     "  -h, --help             this help\n"
@@ -148,6 +149,8 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
       o.merge_similar_samples = true;
     else if(a == "--quiet")
       t.quiet = true;
+    else if(a == "--explain")
+      t.explain = true;
     else if(!a.empty() && a[0] == '-')
       throw Usage_error("unknown option '" + a + "'");
     else if(t.input.empty())
@@ -159,6 +162,10 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
   }
   if(t.input.empty())
     throw Usage_error("no input file");
+  if(t.explain && t.method != "qsr")
+    throw Usage_error("--explain explains the parameters of the qsr method only");
+  if(t.output.empty() && t.explain)
+    return t;
   if(t.output.empty())
     throw Usage_error("no output file (-o OUTPUT)");
   {

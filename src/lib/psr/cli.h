@@ -31,6 +31,7 @@ struct Tool_options
   bool quiet = false;
   bool help = false;    ///< -h or --help: print `tool_usage` and stop
   bool version = false; ///< --version: print `tool_version` and stop
+  bool explain = false; ///< --explain: print the parameters a run would choose, and why, and stop (no output)
 };
 
 extern const char* const tool_usage;

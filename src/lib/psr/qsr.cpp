@@ -83,6 +83,15 @@ Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& o
   return result;
 }
 
+Report estimate_parameters(const Oriented_points& input, const Qsr_options& o)
+{
+  Report report;
+  with_named_parameters(o, nullptr, [&](const auto& np) {
+    report = CGAL::estimate_super_resolution_parameters<CGAL::Parallel_tag>(input, np);
+  });
+  return report;
+}
+
 void check_options(const Qsr_options& o)
 {
   with_named_parameters(o, nullptr, [](const auto& np) {

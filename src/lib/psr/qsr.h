@@ -45,6 +45,10 @@ double orientation_conflict_fraction(const Oriented_points& points);
 /// on bad input or parameters.
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& options, Report* report = nullptr);
 
+/// Runs CGAL::estimate_super_resolution_parameters() on `input`: the parameters a run would choose,
+/// and why (Report::parameter_reasons).
+Report estimate_parameters(const Oriented_points& input, const Qsr_options& options);
+
 /// Reads the options as CGAL::super_resolve_point_set() reads its named parameters, without running it:
 /// throws CGAL::Point_set_super_resolution::Invalid_parameter where the function would.
 void check_options(const Qsr_options& options);
