@@ -48,6 +48,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 /// \cond SKIP_IN_MANUAL
@@ -672,75 +673,56 @@ struct Similar_samples_summary
   double mean_candidates = 0;      ///< candidates compared per refitted patch (the last pass's)
 };
 
-/// One pass of stage 4b: refits the fine fields of `surface` on their own samples and those of their
+/// One pass of stage 4b (run()): refits the fine fields of `surface` on their own samples and those of their
 /// most similar patches, found in every orientation on the fields as they are (see the file's comment),
 /// by kernel regression with `kp`.
-inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolved_surface& surface,
-                                          const Kernel_parameters& kp, bool robust,
-                                          const Similar_samples_parameters& sp, bool last_pass, int threads,
-                                          Progress& progress)
+class Merge_pass
 {
-  Similar_samples_summary summary;
-  const std::size_t n = patches.size();
-  const Grid_geometry& g = surface.grid;
-  const Grid_geometry& lg = patches.lr_grid;
-  const int nsr = g.size(), nb = lg.size();
-  const double half = 0.5 * g.side * g.bin_width;
-  // patches closer than this overlap the query's and share its samples
-  const double overlap = 2. * (half + 1.5 * lg.bin_width);
-  const double stage_start = progress.stage_start(), stage_width = progress.stage_width();
-  auto field = [&](std::size_t i) {
-    return [&surface, i](double u, double v, double& H) { return surface.interpolate(i, u, v, H); };
-  };
+public:
+  Merge_pass(const Patch_set& patches, Super_resolved_surface& surface, const Kernel_parameters& kp, bool robust,
+             const Similar_samples_parameters& sp, bool last_pass, int threads, Progress& progress)
+      : patches(patches), surface(surface), kp(kp), robust(robust), sp(sp), threads(threads), progress(progress),
+        n(patches.size()), g(surface.grid), lg(patches.lr_grid), nsr(g.size()), nb(lg.size()),
+        half(0.5 * g.side * g.bin_width), overlap(2. * (half + 1.5 * lg.bin_width)),
+        stage_start(progress.stage_start()), stage_width(progress.stage_width()),
+        clear_unreached(last_pass && sp.fit_radius > 0)
+  {}
 
-  // 1. each fine field read at the low-resolution centres, and its invariant descriptor
-  progress.begin_stage(stage_start, 0.05 * stage_width);
-  std::vector<float> coarse(n * nb, 0.f);
-  std::vector<std::uint8_t> coarse_valid(n * nb, 0);
-  std::vector<std::array<double, invariant_descriptor_size>> inv(n);
-  std::vector<std::uint8_t> inv_ok(n, 0);
-  parallel_for(n, threads, progress, [&](std::size_t i, int) {
-    if(!surface.patch_valid[i])
-      return;
-    const auto h = field(i);
-    for(int a = 0; a < lg.side; ++a)
-      for(int b = 0; b < lg.side; ++b)
-      {
-        double H = 0;
-        const std::size_t k = i * nb + a * lg.side + b;
-        coarse_valid[k] = h(lg.centre(a), lg.centre(b), H);
-        coarse[k] = coarse_valid[k] ? static_cast<float>(H) : 0.f;
-      }
-    float d[invariant_descriptor_size];
-    if(!invariant_descriptor(h, half - 0.5 * g.bin_width, d))
-      return;
-    std::copy(d, d + invariant_descriptor_size, inv[i].begin());
-    inv_ok[i] = 1;
-  });
-  if(progress.cancelled())
+  Similar_samples_summary run()
+  {
+    if(!read_fine_fields() || !index_descriptors())
+      return summary;
+    merged_heights = surface.heights;
+    // the last pass invalidates the bins a fit within `fit_radius` does not reach (a copy only then)
+    if(clear_unreached)
+      merged_valid = surface.bin_valid;
+    merged.assign(n, 0);
+    added.assign(n, 0);
+    ws.resize(threads);
+    choose_seeds();
+    // the seeds first (a seed costs about five others: 2048 candidates), then the others from their twins
+    progress.begin_stage(stage_start + 0.05 * stage_width, 0.4 * stage_width);
+    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+      if(is_seed[i])
+        merge_patch(i, t);
+    });
+    progress.begin_stage(stage_start + 0.45 * stage_width, 0.55 * stage_width);
+    if(!progress.cancelled())
+      parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+        if(refitted[i] && !is_seed[i])
+          merge_patch(i, t);
+      });
+    if(progress.cancelled())
+      return summary;
+    finish();
     return summary;
+  }
 
-  // 2. the candidates in a kd-tree of the invariant descriptors
+private:
   typedef Invariant_entry Entry;
   typedef CGAL::Orthogonal_k_neighbor_search<Invariant_traits> Knn;
   typedef Knn::Tree Tree;
-  std::vector<Entry> entries;
-  for(std::size_t i = 0; i < n; ++i)
-    if(inv_ok[i])
-      entries.push_back(Entry{inv[i].data(), static_cast<std::uint32_t>(i)});
-  if(entries.size() < 2)
-    return summary;
-  Tree tree(entries.begin(), entries.end());
-  tree.build();
 
-  std::vector<float> merged_heights = surface.heights;
-  // the last pass invalidates the bins a fit within `fit_radius` does not reach (a copy only then)
-  const bool clear_unreached = last_pass && sp.fit_radius > 0;
-  std::vector<std::uint8_t> merged_valid;
-  if(clear_unreached)
-    merged_valid = surface.bin_valid;
-  std::vector<std::uint8_t> merged(n, 0);
-  std::vector<std::size_t> added(n, 0);
   struct Workspace
   {
     std::vector<float> values;
@@ -751,29 +733,92 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     std::vector<std::uint32_t> near;
     Height_field field;
     Height_field_workspace hw;
+    std::vector<double> difference;
+    std::vector<std::size_t> order;
   };
-  std::vector<Workspace> ws(threads);
-  // the refitted patches, and among them the seeds, which search the kd-tree; the others compare what the
-  // seeds' twins propose (propagated_candidates()). On a bumpy sphere of 4,000 points at 3 spacings per
-  // period and 0.1% noise 14% more accurate than every patch searching (0.00187 -> 0.0016; presumably the
-  // proposals hold copies that the descriptor's 2048 nearest miss), the other shapes within 2.3%, and the
-  // merge 1.8 times faster at 20,000 points (doc/results.md, session 32).
-  std::vector<std::uint8_t> refitted(n, 0);
-  for(std::size_t i = 0; i < n; ++i)
-    refitted[i] = inv_ok[i] && (!sp.refit || (*sp.refit)[i]);
-  std::vector<std::uint8_t> is_seed = refitted;
-  if(sp.seed_spacing > 0)
+
+  /// patch i's fine field, as a function of (u, v)
+  auto field(std::size_t i) const
   {
-    std::vector<Vec3> origins(n);
-    for(std::size_t i = 0; i < n; ++i)
-      origins[i] = patches.frames[i].origin;
-    is_seed = spread_patches(origins, *surface.centres, refitted, sp.seed_spacing * lg.bin_width);
+    return [this, i](double u, double v, double& H) { return surface.interpolate(i, u, v, H); };
   }
-  std::vector<std::vector<Oriented_match>> seed_twins(n);
-  std::vector<std::size_t> compared(n, 0);
-  const double proposing_reach = sp.seed_reach * sp.seed_spacing * lg.bin_width;
-  auto merge_patch = [&](std::size_t i, int t) {
+
+  /// 1. Each fine field read at the low-resolution centres, and its invariant descriptor.
+  bool read_fine_fields()
+  {
+    progress.begin_stage(stage_start, 0.05 * stage_width);
+    coarse.assign(n * nb, 0.f);
+    coarse_valid.assign(n * nb, 0);
+    inv.resize(n);
+    inv_ok.assign(n, 0);
+    parallel_for(n, threads, progress, [&](std::size_t i, int) {
+      if(!surface.patch_valid[i])
+        return;
+      const auto h = field(i);
+      for(int a = 0; a < lg.side; ++a)
+        for(int b = 0; b < lg.side; ++b)
+        {
+          double H = 0;
+          const std::size_t k = i * nb + a * lg.side + b;
+          coarse_valid[k] = h(lg.centre(a), lg.centre(b), H);
+          coarse[k] = coarse_valid[k] ? static_cast<float>(H) : 0.f;
+        }
+      float d[invariant_descriptor_size];
+      if(!invariant_descriptor(h, half - 0.5 * g.bin_width, d))
+        return;
+      std::copy(d, d + invariant_descriptor_size, inv[i].begin());
+      inv_ok[i] = 1;
+    });
+    return !progress.cancelled();
+  }
+
+  /// 2. The candidates in a kd-tree of the invariant descriptors.
+  bool index_descriptors()
+  {
+    for(std::size_t i = 0; i < n; ++i)
+      if(inv_ok[i])
+        entries.push_back(Entry{inv[i].data(), static_cast<std::uint32_t>(i)});
+    if(entries.size() < 2)
+      return false;
+    tree.emplace(entries.begin(), entries.end());
+    tree->build();
+    return true;
+  }
+
+  /// The refitted patches, and among them the seeds, which search the kd-tree; the others compare what
+  /// the seeds' twins propose (propagated_candidates()). On a bumpy sphere of 4,000 points at 3 spacings
+  /// per period and 0.1% noise 14% more accurate than every patch searching (0.00187 -> 0.0016;
+  /// presumably the proposals hold copies that the descriptor's 2048 nearest miss), the other shapes
+  /// within 2.3%, and the merge 1.8 times faster at 20,000 points (doc/results.md, session 32).
+  void choose_seeds()
+  {
+    refitted.assign(n, 0);
+    for(std::size_t i = 0; i < n; ++i)
+      refitted[i] = inv_ok[i] && (!sp.refit || (*sp.refit)[i]);
+    is_seed = refitted;
+    if(sp.seed_spacing > 0)
+    {
+      std::vector<Vec3> origins(n);
+      for(std::size_t i = 0; i < n; ++i)
+        origins[i] = patches.frames[i].origin;
+      is_seed = spread_patches(origins, *surface.centres, refitted, sp.seed_spacing * lg.bin_width);
+    }
+    seed_twins.assign(n, std::vector<Oriented_match>());
+    compared.assign(n, 0);
+  }
+
+  void merge_patch(std::size_t i, int t)
+  {
     Workspace& w = ws[t];
+    find_candidates(i, w);
+    rank_candidates(i, w, w.difference, w.order);
+    fit_merged_samples(i, w, w.difference, w.order);
+  }
+
+  /// Patch i's candidates, compared in every orientation at the low resolution (into `w.found`): a seed's
+  /// from the kd-tree, another's from the seeds' twins.
+  void find_candidates(std::size_t i, Workspace& w)
+  {
     const Vec3& origin = patches.frames[i].origin;
     oriented_readings(field(i), lg, w.values, w.valid);
     bin_major_readings(w.values, w.valid, nb, w.readings);
@@ -797,7 +842,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     {
       surface.centres->radius_query(origin, overlap, w.near);
       Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
-      Knn search(tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
+      Knn search(*tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
       for(auto it = search.begin(); it != search.end() && compared[i] < sp.candidates; ++it)
       {
         const std::uint32_t j = it->first.patch;
@@ -807,14 +852,19 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     }
     else
     {
-      propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, proposing_reach, sp.seed_twins,
+      propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, proposing_reach(), sp.seed_twins,
                             sp.neighbours, w.near);
       for(std::uint32_t j : w.near)
         if(j != i && inv_ok[j] && (patches.frames[j].origin - origin).norm() >= overlap)
           compare(j);
     }
+  }
+
+  /// The candidates kept, registered on the fine fields and ranked by the difference left (`order`, by
+  /// increasing `difference`); a seed keeps its best as the twins it proposes.
+  void rank_candidates(std::size_t i, Workspace& w, std::vector<double>& difference, std::vector<std::size_t>& order)
+  {
     keep_best_candidates(patches, surface, i, half, sp.ranked, sp.kept, w.found);
-    const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     // Every kept candidate registered on the fine fields and ranked by the difference left: the ranking
     // by the low-resolution comparison misses the copies of a detail among look-alikes (a bumpy sphere at
     // 0.1% noise: the two twins merged were look-alikes, a median 3.8 spacings from any of the 47
@@ -822,7 +872,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
     // accurate there, 11% at 0.01% (session 22). Since session 27 the registration compares samples with
     // fields (registered_sample_difference()), not two fields bin by bin. The merged ones are polished
     // from a finer scale. A candidate with fewer than 10 samples over the other's field is not ranked.
-    std::vector<double> difference(w.found.size(), std::numeric_limits<double>::infinity());
+    difference.assign(w.found.size(), std::numeric_limits<double>::infinity());
     for(std::size_t k = 0; k < w.found.size(); ++k)
     {
       Oriented_match& m = w.found[k];
@@ -835,7 +885,7 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       m.dh = r.dh;
       difference[k] = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m, 0.5, sp.ranking_scale);
     }
-    std::vector<std::size_t> order(w.found.size());
+    order.resize(w.found.size());
     for(std::size_t k = 0; k < order.size(); ++k)
       order[k] = k;
     std::stable_sort(order.begin(), order.end(),
@@ -844,8 +894,13 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
       for(std::size_t k = 0; k < order.size() && seed_twins[i].size() < sp.seed_twins; ++k)
         if(std::isfinite(difference[order[k]]))
           seed_twins[i].push_back(w.found[order[k]]);
+  }
 
-    // 3. the kernel fit of the own samples and the lifted samples of the best
+  /// 3. The kernel fit of the own samples and the lifted samples of the best ranked.
+  void fit_merged_samples(std::size_t i, Workspace& w, const std::vector<double>& difference,
+                          const std::vector<std::size_t>& order)
+  {
+    const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     w.samples.clear();
     for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
       w.samples.push_back(Weighted_sample{patches.samples[k].u, patches.samples[k].v, patches.samples[k].h, 1.f});
@@ -923,42 +978,73 @@ inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolv
         merged_valid[i * nsr + b] = 0;
     merged[i] = any;
     added[i] = w.samples.size() - own_kept;
-  };
-  // the seeds first (a seed costs about five others: 2048 candidates), then the others from their twins
-  progress.begin_stage(stage_start + 0.05 * stage_width, 0.4 * stage_width);
-  parallel_for(n, threads, progress, [&](std::size_t i, int t) {
-    if(is_seed[i])
-      merge_patch(i, t);
-  });
-  progress.begin_stage(stage_start + 0.45 * stage_width, 0.55 * stage_width);
-  if(!progress.cancelled())
-    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
-      if(refitted[i] && !is_seed[i])
-        merge_patch(i, t);
-    });
-  if(progress.cancelled())
-    return summary;
-  std::size_t refitted_count = 0, compared_count = 0;
-  for(std::size_t i = 0; i < n; ++i)
-    if(refitted[i])
-    {
-      ++refitted_count;
-      compared_count += compared[i];
-      summary.seeds += is_seed[i];
-    }
-  summary.mean_candidates = refitted_count ? double(compared_count) / double(refitted_count) : 0.;
-  surface.heights.swap(merged_heights);
-  if(clear_unreached)
-    surface.bin_valid.swap(merged_valid);
-  double total = 0;
-  for(std::size_t i = 0; i < n; ++i)
-    if(merged[i])
-    {
-      ++summary.patches_merged;
-      total += double(added[i]);
-    }
-  summary.mean_similar_samples = summary.patches_merged ? total / double(summary.patches_merged) : 0.;
-  return summary;
+  }
+
+  /// The merged fields replace the fields; the summary.
+  void finish()
+  {
+    std::size_t refitted_count = 0, compared_count = 0;
+    for(std::size_t i = 0; i < n; ++i)
+      if(refitted[i])
+      {
+        ++refitted_count;
+        compared_count += compared[i];
+        summary.seeds += is_seed[i];
+      }
+    summary.mean_candidates = refitted_count ? double(compared_count) / double(refitted_count) : 0.;
+    surface.heights.swap(merged_heights);
+    if(clear_unreached)
+      surface.bin_valid.swap(merged_valid);
+    double total = 0;
+    for(std::size_t i = 0; i < n; ++i)
+      if(merged[i])
+      {
+        ++summary.patches_merged;
+        total += double(added[i]);
+      }
+    summary.mean_similar_samples = summary.patches_merged ? total / double(summary.patches_merged) : 0.;
+  }
+
+  const Patch_set& patches;
+  Super_resolved_surface& surface;
+  const Kernel_parameters& kp;
+  const bool robust;
+  const Similar_samples_parameters& sp;
+  const int threads;
+  Progress& progress;
+  const std::size_t n;
+  const Grid_geometry& g;
+  const Grid_geometry& lg;
+  const int nsr, nb;
+  const double half;
+  const double overlap; ///< patches closer than this overlap the query's and share its samples
+  const double stage_start, stage_width;
+  const bool clear_unreached;
+  Similar_samples_summary summary;
+  std::vector<float> coarse; ///< the fields at the low-resolution centres
+  std::vector<std::uint8_t> coarse_valid;
+  std::vector<std::array<double, invariant_descriptor_size>> inv; ///< the invariant descriptors
+  std::vector<std::uint8_t> inv_ok;
+  std::vector<Entry> entries;
+  std::optional<Tree> tree;
+  std::vector<float> merged_heights;
+  std::vector<std::uint8_t> merged_valid;
+  std::vector<std::uint8_t> merged;
+  std::vector<std::size_t> added;
+  std::vector<Workspace> ws;
+  std::vector<std::uint8_t> refitted, is_seed;
+  std::vector<std::vector<Oriented_match>> seed_twins;
+  std::vector<std::size_t> compared;
+  double proposing_reach() const { return sp.seed_reach * sp.seed_spacing * lg.bin_width; }
+};
+
+/// One pass of stage 4b (Merge_pass).
+inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolved_surface& surface,
+                                          const Kernel_parameters& kp, bool robust,
+                                          const Similar_samples_parameters& sp, bool last_pass, int threads,
+                                          Progress& progress)
+{
+  return Merge_pass(patches, surface, kp, robust, sp, last_pass, threads, progress).run();
 }
 
 /// Stage 4b: `sp.passes` passes of merge_pass(). `kp` is the kernel stage 4 used; the merge's fits leave
