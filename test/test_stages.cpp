@@ -6,7 +6,9 @@
 #include <CGAL/Point_set_super_resolution/internal/Projection.h>
 #include <CGAL/Point_set_super_resolution/internal/Similar_samples.h>
 #include <CGAL/Point_set_super_resolution/internal/Similarity_search.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/compute_average_spacing.h>
+#include <CGAL/property_map.h>
 #include <CGAL/super_resolve_point_set.h>
 
 #include <gtest/gtest.h>
@@ -2820,21 +2822,27 @@ TEST(Pipeline, AFailedAllocationIsInsufficientMemory)
       throw std::bad_alloc();
     }
   } fail;
+  // through the public function, the observer given as the evaluation's switch
+  typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
   const Cloud c = sphere(1., 2000, 21);
-  Settings s;
-  s.threads = 2;
-  s.observer = &fail;
-  CGAL::Point_set_super_resolution::Super_resolution_report report;
-  std::vector<Vec3> out_p{Vec3(1, 2, 3)}, out_n{Vec3(0, 0, 1)};
+  std::vector<std::pair<K::Point_3, K::Vector_3>> in, out{{K::Point_3(1, 2, 3), K::Vector_3(0, 0, 1)}};
+  for(std::size_t i = 0; i < c.p.size(); ++i)
+    in.emplace_back(K::Point_3(c.p[i].x(), c.p[i].y(), c.p[i].z()), K::Vector_3(c.n[i].x(), c.n[i].y(), c.n[i].z()));
+  Evaluation_switches switches;
+  switches.observer = &fail;
   try
   {
-    super_resolve(c.p, c.n, s, nullptr, report, out_p, out_n);
+    CGAL::super_resolve_point_set<CGAL::Parallel_tag>(
+        in, std::back_inserter(out),
+        CGAL::Point_set_super_resolution::parameters::number_of_threads(2)
+            .evaluation_switches(switches)
+            .point_map(CGAL::First_of_pair_property_map<std::pair<K::Point_3, K::Vector_3>>())
+            .normal_map(CGAL::Second_of_pair_property_map<std::pair<K::Point_3, K::Vector_3>>()));
     ADD_FAILURE() << "no exception";
   }
   catch(const CGAL::Point_set_super_resolution::Insufficient_memory& e)
   {
     EXPECT_NE(std::string(e.what()).find("an allocation failed"), std::string::npos) << e.what();
   }
-  EXPECT_TRUE(out_p.empty());
-  EXPECT_TRUE(out_n.empty());
+  EXPECT_EQ(out.size(), 1u); // nothing written
 }
