@@ -27,7 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const psr::Tool_options t = psr::parse_arguments(args);
     if(t.help || t.version)
       return 0;
-    if(t.input.empty() || t.output.empty() || t.input == t.output)
+    // an output is required, but for --explain, which writes none
+    if(t.input.empty() || (t.output.empty() && !t.explain) || t.input == t.output)
       std::abort();
     try
     {
