@@ -6,8 +6,9 @@
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_LOCAL_FRAME_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_LOCAL_FRAME_H
 
+#include <CGAL/Point_set_super_resolution/internal/Types.h>
+
 #include <CGAL/Monge_via_jet_fitting.h>
-#include <CGAL/Simple_cartesian.h>
 
 #include <Eigen/Dense>
 
@@ -19,9 +20,6 @@
 namespace CGAL {
 namespace Point_set_super_resolution {
 namespace internal {
-
-typedef Eigen::Vector3d Vec3;
-typedef CGAL::Simple_cartesian<double> Local_kernel;
 
 enum class Fit_status
 {

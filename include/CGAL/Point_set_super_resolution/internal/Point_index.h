@@ -6,7 +6,7 @@
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POINT_INDEX_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_POINT_INDEX_H
 
-#include <CGAL/Point_set_super_resolution/internal/Local_frame.h>
+#include <CGAL/Point_set_super_resolution/internal/Types.h>
 
 #include <CGAL/Fuzzy_sphere.h>
 #include <CGAL/Kd_tree.h>

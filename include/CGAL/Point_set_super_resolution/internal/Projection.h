@@ -12,7 +12,7 @@
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PROJECTION_H
 
-#include <CGAL/Point_set_super_resolution/internal/Patch_synthesis.h>
+#include <CGAL/Point_set_super_resolution/internal/Descriptor.h>
 
 #include <algorithm>
 #include <cmath>
