@@ -5,18 +5,19 @@
 //
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
-//                              [--noise PERCENT] [--by-distance] [--merged-row] [--methods LIST]
-//                              [--merge-similar]
+//                              [--noise PERCENT] [--by-distance] [--unmerged-row] [--methods LIST]
+//                              [--no-merge]
 //
 // NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
 // --mesh adds FILE to the table of every shape; with --shape, the --shapes table has that shape only.
 // --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
 // --by-distance adds to each table the output's share and RMS error by distance to the nearest input
 // point (where the error is: between the samples, or on them).
-// --merged-row adds to the --shapes table QSR with the named parameter merge_similar_samples.
+// --unmerged-row adds to the --shapes table QSR without the merge (merge_similar_samples(false)).
 // --methods replaces the methods of the --shapes and --ablation tables by LIST, comma-separated (for example
-// "QSR,QSR (merged similar samples)"): a shorter run when only those rows are compared.
-// --merge-similar sets merge_similar_samples in every QSR run (the --diagnose budget of the merge).
+// "QSR,QSR (no merge)"): a shorter run when only those rows are compared.
+// --no-merge sets merge_similar_samples(false) in every QSR run (the fast run; the --diagnose budget of
+// the fine fields without the merge).
 // Without a table option it prints all of them.
 
 #include "psr/baselines.h"
@@ -54,7 +55,7 @@ struct Config
   std::string shape = "bumpy-sphere";
   bool shape_given = false;         ///< --shape given: the --shapes table has that shape only
   bool by_distance = false;         ///< the error by distance to the nearest input point, in the tables
-  bool merged_row = false;          ///< the --shapes table also runs QSR with merge_similar_samples
+  bool unmerged_row = false;        ///< the --shapes table also runs QSR without the merge
   std::vector<std::string> meshes;  ///< added to the table of every shape
   std::vector<std::string> methods; ///< the --shapes and --ablation tables' methods, if given
   psr::Qsr_options qsr;             ///< base options of every QSR run (grid sides, radii)
@@ -150,7 +151,7 @@ const std::vector<Qsr_variant>& qsr_variants()
       {"QSR (no waves)", [](psr::Qsr_options& o) { o.evaluation.wave_kernel = false; }},
       {"QSR (paper's frames)", [](psr::Qsr_options& o) { o.evaluation.base_frames = false; }},
       {"QSR (similar patches' prior)", [](psr::Qsr_options& o) { o.evaluation.similar_prior = true; }},
-      {"QSR (merged similar samples)", [](psr::Qsr_options& o) { o.merge_similar_samples = true; }}};
+      {"QSR (no merge)", [](psr::Qsr_options& o) { o.merge_similar_samples = false; }}};
   return variants;
 }
 
@@ -367,8 +368,8 @@ void shapes_table(const Config& cfg)
     Case c = make_case(name, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
     std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
     std::vector<std::string> methods{"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"};
-    if(cfg.merged_row)
-      methods.insert(methods.begin() + 1, "QSR (merged similar samples)");
+    if(cfg.unmerged_row)
+      methods.insert(methods.begin() + 1, "QSR (no merge)");
     if(!cfg.methods.empty())
       methods = cfg.methods;
     print_rows(compare(c, methods, cfg, 4 * c.input.size()), c.diagonal);
@@ -617,10 +618,10 @@ int main(int argc, char** argv)
       cfg.quick = true;
     else if(a == "--by-distance")
       cfg.by_distance = true;
-    else if(a == "--merged-row")
-      cfg.merged_row = true;
-    else if(a == "--merge-similar")
-      cfg.qsr.merge_similar_samples = true;
+    else if(a == "--unmerged-row")
+      cfg.unmerged_row = true;
+    else if(a == "--no-merge")
+      cfg.qsr.merge_similar_samples = false;
     else if(a == "--methods")
     {
       std::stringstream list(value());

@@ -72,4 +72,4 @@ cd "$dir/build"
 # (scripts/test.sh), and leaving them out here keeps CI under the time it is given (test_end_to_end and
 # test_evaluation are not built here)
 ctest --output-on-failure -j 2 --timeout 600 \
-  -E "EndToEnd|TexturedTorus|PeakMemory|^tool$|_NOT_BUILT|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh"
+  -E "EndToEnd|DefaultRun|TexturedTorus|PeakMemory|^tool$|_NOT_BUILT|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh"

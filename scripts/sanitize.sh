@@ -24,4 +24,4 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
 # PatchSynthesis.KernelHeights* run here on smaller inputs; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"

@@ -1,5 +1,6 @@
 // End to end against ground truth: the protocol of doc/evaluation.md on generated shapes.
 
+#include "psr/baselines.h"
 #include "psr/cli.h"
 #include "psr/evaluation.h"
 #include "psr/io.h"
@@ -19,11 +20,22 @@ namespace {
 struct Outcome
 {
   psr::Metrics input, qsr, local_fit;
+  psr::Metrics best_classical; ///< the most accurate of APSS, RIMLS, EAR and the local fit (when asked)
+  std::string best_classical_name;
+  psr::Metrics ear; ///< CGAL's edge-aware upsampling (when asked)
 };
+
+/// The run without stage 4b (merge_similar_samples(false), the tool's --no-merge): the tests of the
+/// stages before it compare their variants on it, in a fifth of the time.
+psr::Qsr_options without_merge(psr::Qsr_options o = {})
+{
+  o.merge_similar_samples = false;
+  return o;
+}
 
 /// A textured shape whose period is `period` input spacings, 10% kept, noise `noise` of the diagonal.
 Outcome evaluate(const std::string& name, std::size_t input_points, double period, psr::Qsr_options options = {},
-                 double noise = 0.0001)
+                 double noise = 0.0001, bool classical = false)
 {
   auto probe = psr::make_shape(name, 0.1, 0.);
   const double spacing = std::sqrt(probe->area() / double(input_points));
@@ -42,6 +54,21 @@ Outcome evaluate(const std::string& name, std::size_t input_points, double perio
   o.input = psr::measure(input, truth, dist);
   o.qsr = psr::measure(out, truth, dist);
   o.local_fit = psr::measure(lf, truth, dist);
+  o.best_classical = o.local_fit;
+  o.best_classical_name = "local fit";
+  if(classical)
+    for(const char* method : {"apss", "rimls", "ear"})
+    {
+      const psr::Metrics m = psr::measure(psr::upsample(method, input, out.size()), truth, dist);
+      std::printf("%s: accuracy %.3g coverage %.3g\n", method, m.accuracy, m.coverage);
+      if(std::string(method) == "ear")
+        o.ear = m;
+      if(m.accuracy < o.best_classical.accuracy)
+      {
+        o.best_classical = m;
+        o.best_classical_name = method;
+      }
+    }
   std::printf("%s period %.0f: coverage input %.3g qsr %.3g local-fit %.3g | accuracy input %.3g qsr %.3g "
               "local-fit %.3g | sizes %zu %zu %zu\n",
               name.c_str(), period, o.input.coverage, o.qsr.coverage, o.local_fit.coverage, o.input.accuracy,
@@ -61,12 +88,14 @@ TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
   EXPECT_EQ(o.local_fit.size, o.qsr.size);
   EXPECT_LT(o.qsr.coverage, 0.6 * o.input.coverage);
   EXPECT_LT(o.qsr.coverage, 0.8 * o.local_fit.coverage);
-  // measured (QSR / local fit): 0.00311 / 0.00422 at 2 spacings per period, 0.00107 / 0.00452 at 3,
-  // 0.000741 / 0.00374 at 4, 0.000571 / 0.00271 at 5, 0.000449 / 0.00183 at 6 (frames over three patch
-  // radii, session 11; with the paper's frames, session 10: 0.00467, 0.00176, 0.00117, 0.000711 and
-  // 0.000418, 11% less accurate than the local fit at 2)
+  // measured (QSR / local fit), with the merge (the default since session 35): 0.00241 / 0.00422 at 2
+  // spacings per period, 0.000389 / 0.00452 at 3, 0.00022 / 0.00374 at 4 (more accurate than the input
+  // points, 0.00025), 0.000183 / 0.00271 at 5, 0.000157 / 0.00183 at 6; without it 0.00311, 0.00107,
+  // 0.000741, 0.000571 and 0.000449 (frames over three patch radii, session 11; with the paper's frames,
+  // session 10: 0.00467, 0.00176, 0.00117, 0.000711 and 0.000418, 11% less accurate than the local fit
+  // at 2)
   const double period = GetParam();
-  const double ratio = period >= 4 ? 0.35 : period >= 3 ? 0.4 : 0.85;
+  const double ratio = period >= 3 ? 0.2 : 0.75;
   EXPECT_LT(o.qsr.accuracy, ratio * o.local_fit.accuracy);
 }
 
@@ -74,29 +103,56 @@ TEST_P(TexturedTorus, BeatsInterpolationAndCoversBetterThanTheInput)
 // session 11's frames, doc/results.md) to 6.
 INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 3., 4., 5., 6.));
 
+// Issue 9's goal at default parameters: on a texture of 2.5 to 4 input spacings per period the output is
+// at most half as far from the surface as the best of APSS, RIMLS, EAR and the local fit at 0.01% noise,
+// and at most 0.7 of it at 0.1%, covering the surface better than EAR. Measured on this sphere of 3,000
+// points: 0.08, 0.14 and 0.23 at periods 4, 3 and 2.5 and 0.01% noise, 0.48 at period 3 and 0.1%; the
+// bounds, 0.2, 0.3, 0.45 and 0.7, fail without the merge (on 4,000 points 0.28, 0.35, 0.55 and 0.91,
+// doc/results.md, session 33).
+struct Goal
+{
+  double period, noise, bound;
+};
+class DefaultRun : public ::testing::TestWithParam<Goal>
+{};
+
+TEST_P(DefaultRun, BeatsEveryClassicalMethodWhereTheDetailRepeats)
+{
+  const Goal goal = GetParam();
+  const Outcome o = evaluate("bumpy-sphere", 3000, goal.period, {}, goal.noise, true);
+  const double ratio = o.qsr.accuracy / o.best_classical.accuracy;
+  std::printf("period %.1f, noise %g%%: accuracy %.3g against %.3g (%s): %.2f; coverage %.3g\n", goal.period,
+              100 * goal.noise, o.qsr.accuracy, o.best_classical.accuracy, o.best_classical_name.c_str(), ratio,
+              o.qsr.coverage);
+  EXPECT_LT(ratio, goal.bound);
+  EXPECT_LT(o.qsr.coverage, o.ear.coverage);
+}
+
+INSTANTIATE_TEST_SUITE_P(BumpySphere, DefaultRun,
+                         ::testing::Values(Goal{4., 0.0001, 0.2}, Goal{3., 0.0001, 0.3}, Goal{2.5, 0.0001, 0.45},
+                                           Goal{3., 0.001, 0.7}));
+
 TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
 {
   psr::Qsr_options alone;
   alone.max_similar = 0;
-  const Outcome with = evaluate("knurled-torus", 6000, 4.);
+  const Outcome with = evaluate("knurled-torus", 6000, 4., without_merge());
   const Outcome without = evaluate("knurled-torus", 6000, 4., alone);
   EXPECT_LT(with.qsr.accuracy, without.qsr.accuracy);
 }
 
-// The comparison above gives the patch alone its own default grid (m_sr = m_lr, since it has no
-// similarity weights). At the same fine grid the default run and the patch alone are equal (knurled
+// The comparison above (stage 3's similar patches, without the merge) gives the patch alone its own
+// default grid (m_sr = m_lr, since it has no similarity weights). At the same fine grid that run and the
+// patch alone are equal (knurled
 // torus at 10,000 points: 0.00164 with them, 0.00163 alone): the similar patches the descriptors find
 // are not aligned with the query's detail, and the kernel heights do not use them. With stage 4b (the
-// `merge_similar_samples` option: the similar patches found again on the fine fields in every
-// orientation, registered on them, and their samples merged into the kernel fit) the similar patches
-// beat the patch alone on equal terms (4,000 points, 0.01% noise: 0.000443 against 0.000717 at session
-// 22's merge of four twins registered before they are ranked; at 6,000 points the test took over its 300 s
-// in CI).
+// `merge_similar_samples` parameter, the default since session 35: the similar patches found again on the
+// fine fields in every orientation, registered on them, and their samples merged into the kernel fit) the similar
+// patches beat the patch alone on equal terms (4,000 points, 0.01% noise: 0.000443 against 0.000717 at session 22's
+// merge of four twins registered before they are ranked; at 6,000 points the test took over its 300 s in CI).
 TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
 {
-  psr::Qsr_options merged;
-  merged.merge_similar_samples = true;
-  const Outcome m = evaluate("knurled-torus", 4000, 4., merged);
+  const Outcome m = evaluate("knurled-torus", 4000, 4.);
   psr::Qsr_options alone;
   alone.max_similar = 0;
   alone.sr_bins = 13; // the grid the default run chooses on this shape
@@ -110,14 +166,12 @@ TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
 
 // With the merge the patches are wider (merge_patch_radius(): 5 spacings on a sphere of radius 0.6):
 // the two twins merged are then true copies of the query's detail, registered finely (doc/results.md,
-// session 21). On a bumpy sphere of 4,000 points at 0.01% noise the merge is then 0.28 of the default
-// run's error (0.000204 against 0.000735), against 0.69 over the default 3 spacings.
+// session 21). On a bumpy sphere of 4,000 points at 0.01% noise the merge is then 0.28 of the error
+// without it (0.000204 against 0.000735), against 0.69 over the 3 spacings of the run without it.
 TEST(EndToEnd, MergedSimilarSamplesOnWiderPatchesRecoverTheDetail)
 {
-  psr::Qsr_options merged;
-  merged.merge_similar_samples = true;
-  const Outcome m = evaluate("bumpy-sphere", 3000, 4., merged);
-  const Outcome d = evaluate("bumpy-sphere", 3000, 4.);
+  const Outcome m = evaluate("bumpy-sphere", 3000, 4.);
+  const Outcome d = evaluate("bumpy-sphere", 3000, 4., without_merge());
   EXPECT_LT(m.qsr.accuracy, 0.45 * d.qsr.accuracy);
   EXPECT_LT(m.qsr.accuracy, 1.5 * m.input.accuracy); // near the input's own noise (1.3 times; 3 over 3 spacings)
   EXPECT_LT(m.qsr.coverage, 1.03 * d.qsr.coverage);
@@ -131,26 +185,27 @@ TEST(EndToEnd, MergedSimilarSamplesOnWiderPatchesRecoverTheDetail)
 // are read bicubically (it gained 3 to 4% before, 20% with the paper's frames) and 20 to 25% at 0.1%
 // (10,000 points: 0.00121 against 0.00152); it costs 10% on the two-directional knurled torus at 10,000
 // points and 0.01% (0.000326 against 0.000293; 29% at 5,000), nothing at 0.1%: its gate is an open
-// problem (doc/results.md, session 13). The waves (choose_waves()) are worth a factor two there.
+// problem (doc/results.md, session 13). The waves (choose_waves()) are worth a factor two there. All of
+// it on the fine fields of the patches' own samples (without the merge, whose fits leave the waves out).
 TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
 {
-  psr::Qsr_options iso;
+  psr::Qsr_options iso = without_merge();
   iso.evaluation.anisotropic_kernel = false;
-  psr::Qsr_options no_waves;
+  psr::Qsr_options no_waves = without_merge();
   no_waves.evaluation.wave_kernel = false;
-  psr::Qsr_options paper;
+  psr::Qsr_options paper = without_merge();
   paper.evaluation.base_frames = false;
-  const Outcome ridges = evaluate("sinusoid-plane", 5000, 4.);
+  const Outcome ridges = evaluate("sinusoid-plane", 5000, 4., without_merge());
   const Outcome ridges_iso = evaluate("sinusoid-plane", 5000, 4., iso);
   const Outcome ridges_paper = evaluate("sinusoid-plane", 5000, 4., paper);
   EXPECT_LT(ridges.qsr.accuracy, 1.02 * ridges_iso.qsr.accuracy);
   EXPECT_LT(ridges.qsr.coverage, 1.02 * ridges_iso.qsr.coverage);
-  const Outcome noisy_ridges = evaluate("sinusoid-plane", 5000, 4., {}, 0.001);
+  const Outcome noisy_ridges = evaluate("sinusoid-plane", 5000, 4., without_merge(), 0.001);
   const Outcome noisy_ridges_iso = evaluate("sinusoid-plane", 5000, 4., iso, 0.001);
   EXPECT_LT(noisy_ridges.qsr.accuracy, 0.9 * noisy_ridges_iso.qsr.accuracy);
   EXPECT_LT(ridges.qsr.accuracy, 0.85 * ridges_paper.qsr.accuracy);
   EXPECT_LT(ridges.qsr.coverage, 1.01 * ridges_paper.qsr.coverage);
-  const Outcome crate = evaluate("knurled-torus", 5000, 4.);
+  const Outcome crate = evaluate("knurled-torus", 5000, 4., without_merge());
   const Outcome crate_no_waves = evaluate("knurled-torus", 5000, 4., no_waves);
   const Outcome crate_iso = evaluate("knurled-torus", 5000, 4., iso);
   const Outcome crate_paper = evaluate("knurled-torus", 5000, 4., paper);
@@ -161,17 +216,23 @@ TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
   EXPECT_LT(crate.qsr.coverage, 1.01 * crate_paper.qsr.coverage);
 }
 
+// No texture: super-resolution must not hallucinate detail, and an untextured shape is never less
+// accurate than APSS (issue 9): the default run against the classical methods, at 0.01% and 0.1% noise.
 TEST(EndToEnd, SmoothShapeIsNotDegraded)
 {
-  // no texture: super-resolution must not hallucinate detail
-  const Outcome o = evaluate("smooth-torus", 4000, 4.);
-  EXPECT_LT(o.qsr.coverage, o.input.coverage);
-  // nor take its noise for waves
-  psr::Qsr_options no_waves;
+  for(double noise : {0.0001, 0.001})
+  {
+    const Outcome o = evaluate("smooth-torus", 4000, 4., {}, noise, true);
+    EXPECT_LT(o.qsr.coverage, o.input.coverage) << "noise " << noise;
+    EXPECT_LT(o.qsr.accuracy, o.best_classical.accuracy) << "noise " << noise << ": " << o.best_classical_name;
+    EXPECT_LT(o.qsr.coverage, 1.05 * o.ear.coverage) << "noise " << noise;
+    EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99) << "noise " << noise;
+  }
+  // nor take its noise for waves (stage 4's fine fields, the ones the merge starts from)
+  psr::Qsr_options no_waves = without_merge();
   no_waves.evaluation.wave_kernel = false;
-  EXPECT_LT(o.qsr.accuracy, 1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
-  EXPECT_LT(o.qsr.accuracy, 1.5 * o.local_fit.accuracy);
-  EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99);
+  EXPECT_LT(evaluate("smooth-torus", 4000, 4., without_merge()).qsr.accuracy,
+            1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
 }
 
 // A similar patch that does not make a patch more accurate must not be used. The similar patches'
@@ -182,18 +243,18 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
 // 0.01% (the one case where the prior helped, by 3%), knurled torus 0.000781 / 0.000784.
 TEST(EndToEnd, SimilarPatchesThatDoNotHelpAreNotUsed)
 {
-  psr::Qsr_options prior;
+  psr::Qsr_options prior = without_merge();
   prior.evaluation.similar_prior = true;
   for(double noise : {0.0001, 0.001})
   {
-    const Outcome o = evaluate("smooth-torus", 4000, 4., {}, noise);
+    const Outcome o = evaluate("smooth-torus", 4000, 4., without_merge(), noise);
     const Outcome p = evaluate("smooth-torus", 4000, 4., prior, noise);
     // at 0.1% noise 0.904 of the prior's error since the projection averages 16 patches (under 0.9 with
     // 8, which left the prior's errors less averaged; doc/results.md, session 24)
     EXPECT_LT(o.qsr.accuracy, (noise > 0.0005 ? 0.95 : 1.05) * p.qsr.accuracy) << "noise " << noise;
     EXPECT_LT(o.qsr.coverage, 1.01 * p.qsr.coverage) << "noise " << noise;
   }
-  const Outcome t = evaluate("knurled-torus", 5000, 4.);
+  const Outcome t = evaluate("knurled-torus", 5000, 4., without_merge());
   const Outcome tp = evaluate("knurled-torus", 5000, 4., prior);
   EXPECT_LT(t.qsr.accuracy, 1.02 * tp.qsr.accuracy);
 }

@@ -174,18 +174,21 @@ TEST(PeakMemory, QsrEstimateBoundsItsPeak)
 {
   auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
   const psr::Oriented_points input = shape->sample(12000, 3);
+  // the default run (its merge's arrays, then the candidates at the natural density), and a larger output
+  // without the merge (the candidates' elimination)
   for(std::size_t output : {std::size_t(0), std::size_t(48000)})
   {
     psr::Qsr_options o;
     o.output_size = output;
+    o.merge_similar_samples = output == 0;
     psr::Report report;
     const psr::Peak_memory memory;
     if(!memory.available())
       GTEST_SKIP() << "the resident high-water mark cannot be reset here";
     const psr::Oriented_points out = psr::super_resolve(input, o, &report);
     const double peak = memory.peak_bytes();
-    std::printf("output %zu points: peak %.0f MB, estimate %.0f MB\n", out.size(), peak / 1e6,
-                report.estimated_memory_bytes / 1e6);
+    std::printf("output %zu points%s: peak %.0f MB, estimate %.0f MB\n", out.size(),
+                o.merge_similar_samples ? "" : " without the merge", peak / 1e6, report.estimated_memory_bytes / 1e6);
     EXPECT_GT(report.estimated_memory_bytes, peak);
     EXPECT_LT(report.estimated_memory_bytes, 1.5 * peak);
   }
@@ -200,7 +203,8 @@ TEST(PeakMemory, GuardUsesTheGridTheRunChooses)
   auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
   const psr::Oriented_points input = shape->sample(6000, 3);
   psr::Qsr_options o;
-  o.threads = 1; // no per-thread malloc arenas in the address space
+  o.threads = 1;                   // no per-thread malloc arenas in the address space
+  o.merge_similar_samples = false; // the guard's two checks, in a fifth of the time
   psr::Report chosen;
   psr::super_resolve(input, o, &chosen);
   ASSERT_LT(chosen.number_of_super_resolution_bins, 3 * chosen.number_of_low_resolution_bins);

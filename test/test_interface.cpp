@@ -190,7 +190,12 @@ TEST(Interface, FramesAreL1UnderHeavyNoiseOnly)
   for(bool robust : {true, false})
   {
     PSR::Super_resolution_report report;
-    run(in, PSR::parameters::report(&report).robust(robust).point_map(pm).normal_map(nm).number_of_output_points(n));
+    run(in, PSR::parameters::report(&report)
+                .robust(robust)
+                .merge_similar_samples(false)
+                .point_map(pm)
+                .normal_map(nm)
+                .number_of_output_points(n));
     EXPECT_GT(report.median_frame_residual, 0.5);
     EXPECT_EQ(report.robust_frames, robust);
   }
@@ -234,14 +239,17 @@ TEST(Interface, UnorientedNormalsAreRefused)
 {
   std::vector<PN> in = bumpy_sphere(1500, 11);
   PSR::Super_resolution_report report;
-  run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(1500));
+  // the orientation is measured before any fit: the runs without the merge, in a fifth of the time
+  const auto np =
+      PSR::parameters::merge_similar_samples(false).point_map(pm).normal_map(nm).number_of_output_points(1500);
+  run(in, np.report(&report));
   EXPECT_LT(report.orientation_conflict_fraction, 0.001);
   // a few flipped normals are tolerated
   std::mt19937 rng(12);
   std::vector<PN> few = in;
   for(std::size_t i = 0; i < few.size(); i += 50)
     few[i].second = -few[i].second;
-  run(few, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(1500));
+  run(few, np.report(&report));
   EXPECT_GT(report.orientation_conflict_fraction, 0.01);
   EXPECT_LT(report.orientation_conflict_fraction, PSR::maximum_orientation_conflict_fraction);
   // random signs are not
@@ -276,7 +284,7 @@ TEST(Interface, ProgressIsMonotoneAndReachesOne)
 
 TEST(Interface, IdenticalForOneAndTwoThreadsAndSequential)
 {
-  const auto in = bumpy_sphere(4000, 8);
+  const auto in = bumpy_sphere(1000, 8);
   const auto a = run(in, PSR::parameters::number_of_threads(1).point_map(pm).normal_map(nm));
   const auto b = run(in, PSR::parameters::number_of_threads(2).point_map(pm).normal_map(nm));
   const auto c = run(in, PSR::parameters::number_of_threads(2).point_map(pm).normal_map(nm));
@@ -302,20 +310,26 @@ TEST(Interface, ParametersInAnyOrderAndPointSet3Maps)
 {
   const auto in = bumpy_sphere(1500, 3);
   PSR::Super_resolution_report r0, r1, r2;
-  const auto a = run(
-      in, PSR::parameters::patch_radius(0.3).number_of_output_points(2000).report(&r0).point_map(pm).normal_map(nm));
+  const auto a = run(in, PSR::parameters::patch_radius(0.3)
+                             .merge_similar_samples(false)
+                             .number_of_output_points(2000)
+                             .report(&r0)
+                             .point_map(pm)
+                             .normal_map(nm));
   const auto b = run(in, PSR::parameters::default_values()
                              .point_map(pm)
                              .number_of_output_points(2000)
                              .normal_map(nm)
                              .report(&r1)
-                             .patch_radius(0.3));
+                             .patch_radius(0.3)
+                             .merge_similar_samples(false));
   ASSERT_EQ(a.size(), 2000u);
   EXPECT_EQ(r0.patch_radius, 0.3);
   EXPECT_EQ(r1.patch_radius, 0.3);
   ASSERT_EQ(a, b);
   // an empty optional is an absent parameter (the default radius), a full one a given one
   const auto c = run(in, PSR::parameters::patch_radius(std::optional<double>())
+                             .merge_similar_samples(false)
                              .number_of_output_points(2000)
                              .report(&r2)
                              .point_map(pm)
@@ -324,6 +338,7 @@ TEST(Interface, ParametersInAnyOrderAndPointSet3Maps)
   EXPECT_NE(r2.patch_radius, 0.3);
   EXPECT_GT(r2.patch_radius, 0);
   EXPECT_EQ(run(in, PSR::parameters::patch_radius(std::optional<double>(0.3))
+                        .merge_similar_samples(false)
                         .number_of_output_points(2000)
                         .point_map(pm)
                         .normal_map(nm)),
@@ -336,8 +351,9 @@ TEST(Interface, ParametersInAnyOrderAndPointSet3Maps)
   for(const PN& p : in)
     ps.insert(p.first, p.second);
   std::vector<PN> d;
-  CGAL::super_resolve_point_set<CGAL::Parallel_tag>(ps, std::back_inserter(d),
-                                                    PSR::parameters::patch_radius(0.3).number_of_output_points(2000));
+  CGAL::super_resolve_point_set<CGAL::Parallel_tag>(
+      ps, std::back_inserter(d),
+      PSR::parameters::patch_radius(0.3).merge_similar_samples(false).number_of_output_points(2000));
   EXPECT_EQ(d, a);
   CGAL::Point_set_3<K::Point_3> bare;
   for(const PN& p : in)
@@ -365,7 +381,7 @@ TEST(Interface, EstimatedParametersGivenBackGiveTheSameOutput)
   for(const char* p : {"patch_radius", "number_of_low_resolution_bins", "similarity_radius",
                        "number_of_super_resolution_bins", "robust", "kernel"})
     EXPECT_TRUE(why.count(p) && !why[p].empty() && why[p] != "given") << p;
-  EXPECT_NE(why["patch_radius"].find("3 average spacings"), std::string::npos) << why["patch_radius"];
+  EXPECT_NE(why["patch_radius"].find("for the merge, 6 average spacings"), std::string::npos) << why["patch_radius"];
   EXPECT_GT(e.patch_radius, 0);
   EXPECT_GT(e.similarity_radius, 0);
   EXPECT_GE(e.number_of_super_resolution_bins, e.number_of_low_resolution_bins);
@@ -389,20 +405,17 @@ TEST(Interface, EstimatedParametersGivenBackGiveTheSameOutput)
     EXPECT_EQ(why_given[p], "given") << p;
 }
 
-// merge_similar_samples: reported, deterministic for any thread count, monotone progress to 1
+// merge_similar_samples (the default): reported, deterministic for any thread count, monotone progress
+// to 1; off, none is merged
 TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
 {
   const auto in = bumpy_sphere(1000, 8);
   PSR::Super_resolution_report without, with;
-  run(in, PSR::parameters::report(&without).point_map(pm).normal_map(nm));
+  run(in, PSR::parameters::merge_similar_samples(false).report(&without).point_map(pm).normal_map(nm));
   EXPECT_EQ(without.number_of_patches_with_merged_samples, 0u);
   std::vector<double> seen;
-  const auto a = run(in, PSR::parameters::merge_similar_samples(true)
-                             .report(&with)
-                             .number_of_threads(2)
-                             .point_map(pm)
-                             .normal_map(nm)
-                             .callback(std::function<bool(double)>([&](double f) {
+  const auto a = run(in, PSR::parameters::report(&with).number_of_threads(2).point_map(pm).normal_map(nm).callback(
+                             std::function<bool(double)>([&](double f) {
                                seen.push_back(f);
                                return true;
                              })));
@@ -413,8 +426,7 @@ TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
   for(std::size_t i = 1; i < seen.size(); ++i)
     EXPECT_GE(seen[i], seen[i - 1] - 1e-12);
   EXPECT_DOUBLE_EQ(seen.back(), 1.);
-  const auto b =
-      run(in, PSR::parameters::merge_similar_samples(true).number_of_threads(1).point_map(pm).normal_map(nm));
+  const auto b = run(in, PSR::parameters::number_of_threads(1).point_map(pm).normal_map(nm));
   ASSERT_FALSE(a.empty());
   ASSERT_EQ(a.size(), b.size());
   for(std::size_t i = 0; i < a.size(); ++i)
@@ -456,7 +468,7 @@ double sphere_error(const std::vector<PN>& v, double scale, double offset)
 
 TEST(Robustness, SameResultFarFromTheOriginAndAtAnyScale)
 {
-  const auto base = bumpy_sphere(3000, 10);
+  const auto base = bumpy_sphere(2000, 10);
   PSR::Super_resolution_report r0;
   const auto ref = run(base, PSR::parameters::report(&r0).point_map(pm).normal_map(nm));
   const double e0 = sphere_error(ref, 1., 0.);

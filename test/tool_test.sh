@@ -19,34 +19,35 @@ check "runs with default parameters" "[ $rc -eq 0 ] && [ -s '$dir/out.xyz' ]"
 check "prints parameters, counts and stage times" "echo \"\$out\" | grep -q 'patch_radius' && echo \"\$out\" | grep -q 'stages:' && echo \"\$out\" | grep -q 'wrote'"
 check "writes 6 columns" "[ \"\$(head -1 '$dir/out.xyz' | wc -w)\" -eq 6 ]"
 
-"$tool" "$dir/in.xyz" -o "$dir/out.ply" --output-size 10000 --quiet; rc=$?
+"$tool" --no-merge "$dir/in.xyz" -o "$dir/out.ply" --output-size 10000 --quiet; rc=$?
 check "binary ply output with an exact size" "[ $rc -eq 0 ] && head -c 300 '$dir/out.ply' | grep -q 'binary_little_endian' && head -c 300 '$dir/out.ply' | grep -q 'element vertex 10000'"
-"$tool" "$dir/out.ply" -o "$dir/again.xyz" --quiet --output-size 20000; rc=$?
+"$tool" --no-merge "$dir/out.ply" -o "$dir/again.xyz" --quiet --output-size 20000; rc=$?
 check "reads its own ply" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/again.xyz') -eq 20000 ]"
 
-out=$("$tool" "$dir/in.xyz" -o "$dir/merged.xyz" --merge-similar 2>&1); rc=$?
-check "merges similar samples with --merge-similar, and says so" "[ $rc -eq 0 ] && [ -s '$dir/merged.xyz' ] && echo \"\$out\" | grep -q 'merged similar samples: [1-9]'"
+check "merges similar samples by default, and says so" "echo \"\$out\" | grep -q 'merged similar samples: [1-9]'"
+out=$("$tool" "$dir/in.xyz" -o "$dir/fast.xyz" --no-merge 2>&1); rc=$?
+check "--no-merge: no merge, and 3-spacing patches" "[ $rc -eq 0 ] && [ -s '$dir/fast.xyz' ] && ! echo \"\$out\" | grep -q 'merged similar samples' && \"$tool\" '$dir/in.xyz' --explain --no-merge | grep -q '^patch_radius: 3 average spacings'"
 
 # an output far smaller than the input: resampling by quarters, not one elimination whose neighbourhoods
 # hold every candidate (it took 20 s for one point from 2,000 and grows as the cube)
 for size in 1 10; do
-  timeout 60 "$tool" "$dir/in.xyz" -o "$dir/small.xyz" --output-size $size --quiet; rc=$?
+  timeout 60 "$tool" --no-merge "$dir/in.xyz" -o "$dir/small.xyz" --output-size $size --quiet; rc=$?
   check "an output of $size point(s) in a few seconds" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/small.xyz') -eq $size ]"
 done
 
 # ... and under a memory limit: done, or refused with a message, never aborted by std::bad_alloc
-err=$( (ulimit -v 300000; "$tool" "$dir/in.xyz" -o "$dir/small_lim.xyz" --threads 1 --output-size 10 --quiet) 2>&1 ); rc=$?
+err=$( (ulimit -v 300000; "$tool" --no-merge "$dir/in.xyz" -o "$dir/small_lim.xyz" --threads 1 --output-size 10 --quiet) 2>&1 ); rc=$?
 check "an output of 10 points under ulimit -v 300000 (exit $rc)" "[ $rc -eq 0 ] || { [ $rc -eq 1 ] && echo \"\$err\" | grep -q 'memory'; }"
 
 cut -d' ' -f1-3 "$dir/in.xyz" > "$dir/nonormals.xyz"
-out=$("$tool" "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/nonormals.xyz" -o "$dir/nn.xyz" 2>&1); rc=$?
 check "estimates normals when the file has none, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'estimated normals'"
 
 # normals with random signs (as a scanner or PCA gives them): oriented by MST, with a warning
 awk 'BEGIN { srand(3) } { if (rand() < 0.5) { $4 = -$4; $5 = -$5; $6 = -$6 } print }' "$dir/in.xyz" > "$dir/unoriented.xyz"
-out=$("$tool" "$dir/unoriented.xyz" -o "$dir/uo.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/unoriented.xyz" -o "$dir/uo.xyz" 2>&1); rc=$?
 check "orients normals with random signs, and says so" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'not consistently oriented' && [ -s '$dir/uo.xyz' ]"
-out=$("$tool" "$dir/in.xyz" -o "$dir/o2.xyz" 2>&1)
+out=$("$tool" --no-merge "$dir/in.xyz" -o "$dir/o2.xyz" 2>&1)
 check "no orientation warning on oriented normals" "! echo \"\$out\" | grep -q 'not consistently oriented'"
 
 # the fraction of a torus's (R = 0.6, about the z axis; a copy moved by 1000 in x) output normals that
@@ -59,34 +60,34 @@ outward_fraction() {
 # one stray point above a scan without normals: dropped, and the rest oriented (the orientation starts
 # from the highest point, and from the stray none was oriented)
 { cat "$dir/nonormals.xyz"; echo "0.01 0.01 3.1"; } > "$dir/stray.xyz"
-out=$("$tool" "$dir/stray.xyz" -o "$dir/stray_out.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/stray.xyz" -o "$dir/stray_out.xyz" 2>&1); rc=$?
 f=$(outward_fraction "$dir/stray_out.xyz" 0)
 check "a stray point is dropped, and the normals point outwards ($f)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'dropped 1 isolated point' && ! echo \"\$out\" | grep -q 'could not be oriented' && awk 'BEGIN { exit !($f > 0.99) }'"
-out=$("$tool" "$dir/stray.xyz" -o "$dir/stray_out2.xyz" --remove-outliers 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/stray.xyz" -o "$dir/stray_out2.xyz" --remove-outliers 2>&1); rc=$?
 check "--remove-outliers removes the stray before the normals are estimated" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^removed 1 outliers' && cmp -s '$dir/stray_out.xyz' '$dir/stray_out2.xyz'"
-out=$("$tool" "$dir/in.xyz" -o "$dir/clean_out.xyz" --remove-outliers 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/in.xyz" -o "$dir/clean_out.xyz" --remove-outliers 2>&1); rc=$?
 check "--remove-outliers removes nothing from a clean scan" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^removed 0 outliers'"
 # two separate objects: each part's normals are estimated and oriented on their own
 { cat "$dir/nonormals.xyz"; awk '{ print $1 + 1000, $2, $3 }' "$dir/nonormals.xyz"; } > "$dir/two.xyz"
-out=$("$tool" "$dir/two.xyz" -o "$dir/two_out.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/two.xyz" -o "$dir/two_out.xyz" 2>&1); rc=$?
 f0=$(outward_fraction "$dir/two_out.xyz" 0); f1=$(outward_fraction "$dir/two_out.xyz" 1)
 check "two objects without normals: both oriented outwards ($f0, $f1)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '2 separate parts' && awk 'BEGIN { exit !($f0 > 0.99 && $f1 > 0.99) }'"
 { cat "$dir/unoriented.xyz"; awk '{ $1 += 1000; print }' "$dir/unoriented.xyz"; } > "$dir/two_unoriented.xyz"
-out=$("$tool" "$dir/two_unoriented.xyz" -o "$dir/two_uo.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/two_unoriented.xyz" -o "$dir/two_uo.xyz" 2>&1); rc=$?
 f0=$(outward_fraction "$dir/two_uo.xyz" 0); f1=$(outward_fraction "$dir/two_uo.xyz" 1)
 check "two objects with random-sign normals: both oriented outwards ($f0, $f1)" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'not consistently oriented' && awk 'BEGIN { exit !($f0 > 0.99 && $f1 > 0.99) }'"
 
 { echo "garbage line"; head -n 1500 "$dir/in.xyz"; echo "1 2"; echo "nan nan nan 0 0 1"; tail -n +1501 "$dir/in.xyz"; } > "$dir/garbage.xyz"
-out=$("$tool" "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/garbage.xyz" -o "$dir/g.xyz" 2>&1); rc=$?
 check "skips garbage lines with a warning and drops non-finite points" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'skipped 2 unreadable lines' && echo \"\$out\" | grep -q 'ignored 1 points'"
 
 # columns 4 to 6 holding colours are not normals: ignored, the normals estimated, and said
 awk 'BEGIN { srand(5) } { print $1, $2, $3, int(rand() * 256), int(rand() * 256), int(rand() * 256) }' "$dir/in.xyz" > "$dir/colours.xyz"
-out=$("$tool" "$dir/colours.xyz" -o "$dir/colours_out.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/colours.xyz" -o "$dir/colours_out.xyz" 2>&1); rc=$?
 check "colour columns are not read as normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'colours, not normals' && echo \"\$out\" | grep -q 'estimated normals'"
 # an .off with normals (NOFF), its counts on the keyword's line: read with them
 { echo "NOFF $n_in 0 0"; cat "$dir/in.xyz"; } > "$dir/in.off"
-out=$("$tool" "$dir/in.off" -o "$dir/off_out.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/in.off" -o "$dir/off_out.xyz" 2>&1); rc=$?
 check "reads a NOFF file with its normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'with normals'"
 printf '1 2 3 4\n5 6 7 8\n' > "$dir/four.xyz"
 err=$("$tool" "$dir/four.xyz" -o "$dir/e0.xyz" 2>&1)
@@ -94,11 +95,11 @@ check "a file of unreadable lines says why ($err)" "echo \"\$err\" | grep -q 'it
 
 # a replaced output keeps its permissions; past the file-size limit, a clean error and no file left
 cp "$dir/in.xyz" "$dir/kept_mode.xyz"; chmod 600 "$dir/kept_mode.xyz"
-"$tool" "$dir/in.xyz" -o "$dir/kept_mode.xyz" --quiet --output-size 100
+"$tool" --no-merge "$dir/in.xyz" -o "$dir/kept_mode.xyz" --quiet --output-size 100
 check "a replaced output keeps its permissions ($(stat -c %a "$dir/kept_mode.xyz"))" "[ \$(stat -c %a '$dir/kept_mode.xyz') = 600 ] && [ \$(wc -l < '$dir/kept_mode.xyz') -eq 100 ]"
-err=$( (ulimit -f 20; "$tool" "$dir/in.xyz" -o "$dir/fsize.xyz" --quiet) 2>&1 ); rc=$?
+err=$( (ulimit -f 20; "$tool" --no-merge "$dir/in.xyz" -o "$dir/fsize.xyz" --quiet) 2>&1 ); rc=$?
 check "past the file-size limit: exit 1, one line, nothing left ($err)" "[ $rc -eq 1 ] && [ \$(echo \"\$err\" | wc -l) -eq 1 ] && [ ! -e '$dir/fsize.xyz' ] && [ -z \"\$(ls -a '$dir' | grep 'fsize.*tmp')\" ]"
-out=$("$tool" "$dir/in.xyz" -o "$dir/few.xyz" --max-similar 0 2>&1)
+out=$("$tool" --no-merge "$dir/in.xyz" -o "$dir/few.xyz" --max-similar 0 2>&1)
 check "fewer output points than input points is warned with both counts" "echo \"\$out\" | grep -q 'warning: the output holds fewer points ([0-9]*) than the input ($n_in)'"
 
 expect_error() { # description, expected exit code, args...
@@ -109,9 +110,9 @@ expect_error() { # description, expected exit code, args...
 v=$("$tool" --version); rc=$?
 check "--version prints the version ($v)" "[ $rc -eq 0 ] && echo \"\$v\" | grep -Eq '^super_resolve \(Point_set_super_resolution\) [0-9]+\.[0-9]+\.[0-9]+$'"
 out=$("$tool" "$dir/in.xyz" --explain --lr-bins 5 2>&1); rc=$?
-check "--explain gives each parameter's reason and writes nothing" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^patch_radius: 3 average spacings' && echo \"\$out\" | grep -q '^number_of_low_resolution_bins: given' && echo \"\$out\" | grep -q '^similarity_radius: the median' && echo \"\$out\" | grep -q '^number_of_super_resolution_bins: sqrt(K)' && echo \"\$out\" | grep -q '^chosen: patch_radius' && ! echo \"\$out\" | grep -q '^wrote'"
+check "--explain gives each parameter's reason and writes nothing" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q '^patch_radius: for the merge, 6 average spacings' && echo \"\$out\" | grep -q '^number_of_low_resolution_bins: given' && echo \"\$out\" | grep -q '^similarity_radius: the median' && echo \"\$out\" | grep -q '^number_of_super_resolution_bins: sqrt(K)' && echo \"\$out\" | grep -q '^chosen: patch_radius' && ! echo \"\$out\" | grep -q '^wrote'"
 expect_error "--explain with a baseline method" 2 "$dir/in.xyz" --explain --method apss
-out=$("$tool" "$dir/in.xyz" --output="$dir/eq.xyz" --output-size=100 --threads=0 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/in.xyz" --output="$dir/eq.xyz" --output-size=100 --threads=0 2>&1); rc=$?
 check "--option=value, and --threads 0 for all cores" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/eq.xyz') -eq 100 ] && echo \"\$out\" | grep -q \"$(nproc) threads\""
 expect_error "a value given to a flag" 2 "$dir/in.xyz" -o "$dir/e3b.xyz" --quiet=1
 expect_error "missing input file" 1 "$dir/missing.xyz" -o "$dir/e1.xyz"
@@ -130,7 +131,7 @@ check "an unwritable output is refused before the input is read" "! echo \"\$err
 mkdir -p "$dir/outdir.xyz"
 expect_error "a directory as output" 1 "$dir/in.xyz" -o "$dir/outdir.xyz"
 long=$(printf 'l%.0s' $(seq 1 246)).xyz
-"$tool" "$dir/in.xyz" -o "$dir/$long" --quiet --output-size 100; rc=$?
+"$tool" --no-merge "$dir/in.xyz" -o "$dir/$long" --quiet --output-size 100; rc=$?
 check "a 250-character output file name" "[ $rc -eq 0 ] && [ -s '$dir/$long' ] && [ -z \"\$(ls -a '$dir' | grep '\.tmp')\" ]"
 printf '0 0 0 0 0 1\n1 0 0 0 0 1\n' > "$dir/two.xyz"
 expect_error "too few points" 1 "$dir/two.xyz" -o "$dir/e7.xyz"
@@ -146,7 +147,7 @@ expect_error "empty file" 1 "$dir/empty.xyz" -o "$dir/e8.xyz"
   echo "element face 0"; echo "property list uchar int vertex_indices"; echo "end_header"
   awk '{ print $1, $2, $3, 0.5, $4, $5, $6, 10, 20, 30 }' "$dir/in.xyz"
 } > "$dir/extra.ply"
-out=$("$tool" "$dir/extra.ply" -o "$dir/extra_out.xyz" 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/extra.ply" -o "$dir/extra_out.xyz" 2>&1); rc=$?
 check "reads a .ply with extra properties, with its normals" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'with normals'"
 
 head -c 200 "$dir/out.ply" > "$dir/truncated.ply"
@@ -164,12 +165,12 @@ check "no partial or temporary output left" "[ -z \"\$(ls -A '$dir' | grep -E '^
 } > "$dir/cube.off"
 out=$("$gen" "mesh:$dir/cube.off" "$dir/cube.xyz" --points 3000 --period 0.15 --amplitude 0.01 2>&1); rc=$?
 check "generates a textured scan of a mesh ($out)" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/cube.xyz') -gt 2800 ]"
-"$tool" "$dir/cube.xyz" -o "$dir/cube_out.xyz" --quiet; rc=$?
+"$tool" --no-merge "$dir/cube.xyz" -o "$dir/cube_out.xyz" --quiet; rc=$?
 check "super-resolves it" "[ $rc -eq 0 ] && [ \$(wc -l < '$dir/cube_out.xyz') -gt 4000 ]"
 
 # 5% far outliers: removed by --remove-outliers, and the output stays on the surface
 "$gen" knurled-torus "$dir/outl.xyz" --points 3000 --period 0.05 --amplitude 0.004 --outliers 0.05 > /dev/null
-out=$("$tool" "$dir/outl.xyz" -o "$dir/outl_out.xyz" --remove-outliers 2>&1); rc=$?
+out=$("$tool" --no-merge "$dir/outl.xyz" -o "$dir/outl_out.xyz" --remove-outliers 2>&1); rc=$?
 removed=$(echo "$out" | sed -n 's/^removed \([0-9]*\) outliers.*/\1/p')
 check "removes outliers ($removed of 148)" "[ $rc -eq 0 ] && [ -n '$removed' ] && [ '$removed' -ge 120 ] && [ '$removed' -le 160 ]"
 

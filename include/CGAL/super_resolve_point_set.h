@@ -74,9 +74,8 @@ namespace CGAL {
                              that are compared: about one period of the repeated texture.}
        \cgalParamType{floating scalar value}
        \cgalParamDefault{`0`, meaning 3 times the average spacing (`CGAL::compute_average_spacing()`,
-                         6 neighbours); with `merge_similar_samples`, 5 times where the surface's
-                         median radius of curvature is at least 10 spacings, half that radius where it
-                         is between 6 and 10, and 3 times below}
+                         6 neighbours); with `merge_similar_samples` (the default), 6 times, but at most
+                         half the median radius of curvature of the frames and at least 3 times}
      \cgalParamNEnd
      \cgalParamNBegin{similarity_radius}
        \cgalParamDescription{the radius `r_sim` of the similarity search: patches whose RMS height
@@ -141,13 +140,13 @@ namespace CGAL {
                              patches (registered on the fine fields before they are ranked), over wider
                              patches (see `patch_radius`); all of it twice, the second time on the
                              merged fields. More accurate where the detail repeats (textured shapes of
-                             4,000 points: 0.25 to 0.86 of the error without it at 0.01% noise, 0.60 to
-                             0.77 at 0.1%; the bumpy sphere 0.22 and 0.56) and slower (6.6 times on a
-                             20,000-point knurled torus: 153 s against 23 s on 2 cores);
-                             not in the paper, and not yet the default (a smooth torus at 0.1% noise is
-                             3% less accurate with it)}
+                             4,000 points at 2.5 to 4 input spacings per period: 0.05 to 0.63 of the best
+                             of APSS, RIMLS, EAR and a local fit at 0.01% noise, 0.18 to 0.82 at 0.1%;
+                             without it 0.5 to 1.05) and slower (about 5 times: a 20,000-point knurled
+                             torus takes 153 s against 23 s on 2 cores); `false` is the fast run, as
+                             accurate as a good local fit; not in the paper}
        \cgalParamType{Boolean}
-       \cgalParamDefault{`false`}
+       \cgalParamDefault{`true`}
      \cgalParamNEnd
      \cgalParamNBegin{number_of_threads}
        \cgalParamDescription{threads used with `Parallel_tag`}

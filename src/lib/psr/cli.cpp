@@ -21,7 +21,8 @@ const char* const tool_usage =
     "          when their signs are not consistent\n"
     "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
     "options:\n"
-    "  --patch-radius R       patch radius (default: 3 average spacings)\n"
+    "  --patch-radius R       patch radius (default: 6 average spacings, at most half the radius of\n"
+    "                         curvature; 3 with --no-merge)\n"
     "  --similarity-radius S  similarity radius (default: from the data)\n"
     "  --lr-bins M            low-resolution grid side (default: from the patch radius)\n"
     "  --sr-bins M            super-resolution grid side (default: from the similarity weights)\n"
@@ -33,9 +34,9 @@ const char* const tool_usage =
     "  --remove-outliers      remove up to 5% outliers first (CGAL::remove_outliers)\n"
     "  --no-robust            least squares instead of L1 fits\n"
     "  --no-registration      lift similar patches without registering them\n"
-    "  --merge-similar        refit each fine field with its four most similar patches' samples, found\n"
-    "                         in every orientation, over wider patches (more accurate on repeated\n"
-    "                         detail; 5 times slower on a 4,000-point bumpy sphere)\n"
+    "  --no-merge             do not refit the fine fields with their most similar patches' samples:\n"
+    "                         about 5 times faster, as accurate as a good local fit (the merge is what\n"
+    "                         recovers repeated detail); --merge-similar: the default\n"
     "  --explain              print the parameters a run would choose and why, then stop (no -o)\n"
     "  --quiet                print nothing but errors\n"
     "  --version              the version\n"
@@ -147,6 +148,8 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
       o.registration = false;
     else if(a == "--merge-similar")
       o.merge_similar_samples = true;
+    else if(a == "--no-merge")
+      o.merge_similar_samples = false;
     else if(a == "--quiet")
       t.quiet = true;
     else if(a == "--explain")

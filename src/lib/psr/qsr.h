@@ -27,7 +27,7 @@ struct Qsr_options
   std::optional<std::size_t> output_size;  ///< number_of_output_points (absent: the natural density)
   bool robust = true;                      ///< robust
   bool registration = true;                ///< registration
-  bool merge_similar_samples = false;      ///< merge_similar_samples
+  bool merge_similar_samples = true;       ///< merge_similar_samples
   int threads = 0;                         ///< number_of_threads, 0: all cores
   std::function<bool(double)> callback;    ///< callback
   /// the ablation's switches and the --diagnose observer (the internal named parameter evaluation_switches)

@@ -7,6 +7,7 @@
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_MEMORY_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_MEMORY_H
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdio>
 #include <fstream>
@@ -24,7 +25,7 @@ namespace Point_set_super_resolution {
 namespace internal {
 
 /// Bytes the pipeline holds at its peak for `n` points, `samples_per_patch` measured points per patch,
-/// grid sides `lr` and `sr`, `max_similar` matches per patch and `output` points.
+/// grid sides `lr` and `sr`, `max_similar` matches per patch and `output` points (estimated_peak_bytes()).
 /// The part of it held once the similar patches are found: patches, indices, matches.
 inline double estimated_bytes_held_before_synthesis(std::size_t n, double samples_per_patch, int lr,
                                                     std::size_t max_similar)
@@ -38,18 +39,27 @@ inline double estimated_bytes_held_before_synthesis(std::size_t n, double sample
   return patches + index + matches;
 }
 
+/// With `merge` (stage 4b), the merge's own arrays count too, until the candidates replace them: a copy of
+/// the fine fields, their readings at the low-resolution centres, invariant descriptors and their kd-tree,
+/// the seeds' twins.
 inline double estimated_peak_bytes(std::size_t n, double samples_per_patch, int lr, int sr, std::size_t max_similar,
-                                   std::size_t output)
+                                   std::size_t output, bool merge = false)
 {
   const double N = double(n);
   const double fine = N * 5. * sr * sr;
+  const double merged = merge ? N * (5. * sr * sr /* merged heights, validity */ + 5. * lr * lr /* readings */ +
+                                     232. /* invariant descriptor */ + 48. /* its kd-tree */ +
+                                     128. /* the seeds' twins (a seed in about 7 patches) */ + 32. /* flags, counts */)
+                              : 0.;
   // about 3 candidates per output point; in the elimination each has about 11 neighbours within twice
   // Yuksel's radius, and each elimination pushes its neighbours' new weights on the heap
   const double candidates = 3. * double(output) *
                             (2 * 24. /* point, normal */ * 2.5 /* per patch with slack, then gathered */ +
                              32. /* kd-tree */ + 2 * 11 * 8. /* neighbour lists, blocks then gathered */ +
                              16. /* offsets, weights */ + 16. * 8.5 /* heap entries, stale ones included */);
-  return estimated_bytes_held_before_synthesis(n, samples_per_patch, lr, max_similar) + fine + candidates;
+  // the merge's arrays are freed before the candidates are made
+  return estimated_bytes_held_before_synthesis(n, samples_per_patch, lr, max_similar) + fine +
+         std::max(merged, candidates);
 }
 
 /// Bytes this process can still allocate: the smaller of the available memory and what the address

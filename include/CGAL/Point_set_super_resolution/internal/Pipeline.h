@@ -352,7 +352,7 @@ private:
   void check_memory(int sr, bool after_similar_patches)
   {
     const std::size_t out = static_cast<std::size_t>(output_bound(sr));
-    const double need = estimated_peak_bytes(n, samples_per_patch, s.lr_side, sr, s.max_similar, out);
+    const double need = estimated_peak_bytes(n, samples_per_patch, s.lr_side, sr, s.max_similar, out, merge);
     const double held = after_similar_patches
                             ? estimated_bytes_held_before_synthesis(n, samples_per_patch, s.lr_side, s.max_similar)
                             : 0.;

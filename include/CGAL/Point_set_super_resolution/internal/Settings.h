@@ -59,13 +59,13 @@ struct Settings
   std::size_t output_count = 0; // 0: natural density
   bool robust = true;
   bool registration = true;
-  bool kernel_heights = true;         // fine fields by kernel regression (else local linear, similar patches merged)
-  bool anisotropic_kernel = true;     // the kernel longer along one-directional detail (ablation: false)
-  bool wave_kernel = true;            // the waves of a periodic detail in the kernel (ablation: false)
-  bool base_frames = true;            // quadrics fitted over three patch radii (ablation: false, over one)
-  bool similar_prior = false;         // the similar patches' samples as the kernel's prior mean (ablation: true)
-  bool merge_similar_samples = false; // stage 4b: fine fields refitted with the similar patches' samples
-  Kernel_parameters kernel;           // resolved by the pipeline when kernel_heights
+  bool kernel_heights = true;        // fine fields by kernel regression (else local linear, similar patches merged)
+  bool anisotropic_kernel = true;    // the kernel longer along one-directional detail (ablation: false)
+  bool wave_kernel = true;           // the waves of a periodic detail in the kernel (ablation: false)
+  bool base_frames = true;           // quadrics fitted over three patch radii (ablation: false, over one)
+  bool similar_prior = false;        // the similar patches' samples as the kernel's prior mean (ablation: true)
+  bool merge_similar_samples = true; // stage 4b: fine fields refitted with the similar patches' samples
+  Kernel_parameters kernel;          // resolved by the pipeline when kernel_heights
   int threads = 1;
   Stage_observer* observer = nullptr; ///< diagnostics only: does not change the result
 };
@@ -157,7 +157,7 @@ template <typename ConcurrencyTag, typename NamedParameters> Settings read_setti
     s.threads = 1;
   s.robust = choose_parameter(get_parameter(np, internal_np::robust), true);
   s.registration = choose_parameter(get_parameter(np, internal_np::registration), true);
-  s.merge_similar_samples = choose_parameter(get_parameter(np, internal_np::merge_similar_samples), false);
+  s.merge_similar_samples = choose_parameter(get_parameter(np, internal_np::merge_similar_samples), true);
   const Evaluation_switches e =
       choose_parameter(get_parameter(np, internal_np::evaluation_switches), Evaluation_switches());
   s.kernel_heights = e.kernel_heights;
