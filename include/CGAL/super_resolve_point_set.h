@@ -142,9 +142,9 @@ namespace CGAL {
                              merged fields. More accurate where the detail repeats (textured shapes of
                              4,000 points at 2.5 to 4 input spacings per period: 0.05 to 0.63 of the best
                              of APSS, RIMLS, EAR and a local fit at 0.01% noise, 0.18 to 0.82 at 0.1%;
-                             without it 0.5 to 1.05) and slower (about 5 times: a 20,000-point knurled
-                             torus takes 153 s against 23 s on 2 cores); `false` is the fast run, as
-                             accurate as a good local fit; not in the paper}
+                             without it up to 1.05) and slower (2 to 7 times: a 20,000-point knurled
+                             torus takes 153 s against 23 s on 2 cores); `false` is the fast run, whose
+                             fine fields are fitted to each patch's own samples; not in the paper}
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd
