@@ -22,6 +22,9 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # whose pure functions SimilarSamples.InvariantDescriptor* and BestOrientation* run here); and the two
 # longest stage comparisons (42 and 18 s in the normal build: the search and the fine fields on
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
-# PatchSynthesis.KernelHeights* run here on smaller inputs; and test_evaluation, not built here
+# PatchSynthesis.KernelHeights* run here on smaller inputs; and estimate_super_resolution_parameters()'s
+# round trip (two default runs, with the merge since session 35, and an estimate: 434 s under the
+# sanitizers; ProgressIsMonotone and InputIsNotModified run the same default run here); and
+# test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"

@@ -130,7 +130,21 @@ TEST_P(DefaultRun, BeatsEveryClassicalMethodWhereTheDetailRepeats)
 
 INSTANTIATE_TEST_SUITE_P(BumpySphere, DefaultRun,
                          ::testing::Values(Goal{4., 0.0001, 0.2}, Goal{3., 0.0001, 0.3}, Goal{2.5, 0.0001, 0.45},
-                                           Goal{3., 0.001, 0.7}));
+                                           Goal{3., 0.001, 0.7}),
+                         [](const ::testing::TestParamInfo<Goal>& info) {
+                           // Period2_5Noise0_01: the period in spacings, the noise in percent of the diagonal
+                           auto text = [](double x) {
+                             std::string t = std::to_string(x);
+                             t.erase(t.find_last_not_of('0') + 1);
+                             if(t.back() == '.')
+                               t.pop_back();
+                             for(char& c : t)
+                               if(c == '.')
+                                 c = '_';
+                             return t;
+                           };
+                           return "Period" + text(info.param.period) + "Noise" + text(100 * info.param.noise);
+                         });
 
 TEST(EndToEnd, SimilarPatchesImproveOnThePatchAlone)
 {

@@ -222,13 +222,15 @@ TEST(Interface, CancellationDuringResamplingStopsAtOnce)
   PSR::Super_resolution_report report;
   int calls_after_cancel = 0;
   bool cancelled = false;
-  const auto out = run(in, PSR::parameters::report(&report).point_map(pm).normal_map(nm).callback(
-                               std::function<bool(double)>([&](double f) {
-                                 if(cancelled)
-                                   ++calls_after_cancel;
-                                 cancelled = cancelled || f > 0.96; // within the resampling stage
-                                 return !cancelled;
-                               })));
+  // the resampling's cancellation, after the fine fields of the run without the merge (a fifth of the time)
+  const auto out =
+      run(in, PSR::parameters::report(&report).merge_similar_samples(false).point_map(pm).normal_map(nm).callback(
+                  std::function<bool(double)>([&](double f) {
+                    if(cancelled)
+                      ++calls_after_cancel;
+                    cancelled = cancelled || f > 0.96; // within the resampling stage
+                    return !cancelled;
+                  })));
   EXPECT_TRUE(cancelled);
   EXPECT_TRUE(out.empty());
   EXPECT_TRUE(report.cancelled);
