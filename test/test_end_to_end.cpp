@@ -106,9 +106,11 @@ INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 
 // Issue 9's goal at default parameters: on a texture of 2.5 to 4 input spacings per period the output is
 // at most half as far from the surface as the best of APSS, RIMLS, EAR and the local fit at 0.01% noise,
 // and at most 0.7 of it at 0.1%, covering the surface better than EAR. Measured on this sphere of 3,000
-// points: 0.08, 0.14 and 0.23 at periods 4, 3 and 2.5 and 0.01% noise, 0.48 at period 3 and 0.1%; the
-// bounds, 0.2, 0.3, 0.45 and 0.7, fail without the merge (on 4,000 points 0.28, 0.35, 0.55 and 0.91,
-// doc/results.md, session 33).
+// points: 0.08, 0.14 and 0.18 at periods 4, 3 and 2.5 and 0.01% noise, 0.39 at period 3 and 0.1% (session
+// 36; 0.23 and 0.48 before it); the bounds, 0.2, 0.3, 0.45 and 0.7, fail without the merge (on 4,000
+// points 0.28, 0.35, 0.55 and 0.91, doc/results.md, session 33). Not asserted: period 2.5 at 0.1%, 0.70 on
+// 4,000 points but 1.21 on these 3,000, where the merge's wide patches' frames span more than the sphere's
+// radius (doc/results.md, session 36).
 struct Goal
 {
   double period, noise, bound;

@@ -487,7 +487,7 @@ TEST(Robustness, SameResultFarFromTheOriginAndAtAnyScale)
   }
 }
 
-TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
+TEST(Robustness, FlatPlaneIsProcessed)
 {
   const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
   // a perfectly flat plane: every quadric is flat, every patch similar to every other
@@ -503,6 +503,12 @@ TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
     ASSERT_NEAR(p.first.z(), 0., 1e-9);
     ASSERT_GT(p.second.z(), 0.999999);
   }
+}
+
+// Three tests, not one, so that ctest runs them side by side (the sanitizer run's longest, 370 s as one).
+TEST(Robustness, DuplicatedPointsAreProcessed)
+{
+  const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
   // every point twice
   auto twice = bumpy_sphere(1000, 12);
   const auto copy = twice;
@@ -510,6 +516,12 @@ TEST(Robustness, PlaneDuplicatesAndOutliersAreProcessed)
   const auto d = run(twice, np);
   ASSERT_FALSE(d.empty());
   EXPECT_LT(sphere_error(d, 1., 0.), 0.01);
+}
+
+TEST(Robustness, FarOutliersAreProcessed)
+{
+  const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
+  std::mt19937 rng(11);
   // 5% far outliers, no preprocessing: a valid output, mostly on the surface
   auto noisy = bumpy_sphere(1500, 13);
   std::normal_distribution<double> G(0, 1);

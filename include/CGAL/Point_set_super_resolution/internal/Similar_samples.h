@@ -17,10 +17,11 @@
 //    centres turned by k pi/8, mirrored or not, and turned half a turn, against the candidate's (the
 //    variance of the difference, its mean being a height offset), which chooses the orientation;
 // 3. in that orientation they are ranked again by the query's own samples compared with the candidate's
-//    field (keep_best_candidates(), query_sample_difference()); the 16 best are registered at low
+//    field (keep_best_candidates(), query_sample_difference()); the 64 best are registered at low
 //    resolution (register_descriptors(): a shift within a bin and the height offset), then on the fine
 //    fields (refine_on_fine_fields(): a turn and a shift, the height offset free, each patch's samples
-//    against the other's field, registered_sample_difference()) and ranked by the difference left;
+//    against the other's field, registered_sample_difference()) and ranked by the query's samples'
+//    difference left (query_sample_difference() in the registered pose);
 //    the four best lend their samples, lifted into the query's coordinates, to a new kernel fit of the
 //    query's fine field (the kernel as chosen by stage 4, without its waves).
 // All of it twice (merge_similar_samples()): the second pass searches and registers on the fields the
@@ -634,7 +635,10 @@ struct Similar_samples_parameters
   /// best by the exact comparison, ranked again by query_sample_difference() in the orientation it
   /// chose (keep_best_candidates()): every one
   std::size_t ranked = 2048;
-  std::size_t kept = 16; ///< best of those, registered on the fine fields and ranked again
+  /// best of those, registered on the fine fields and ranked again by the query's samples alone. On a
+  /// bumpy sphere of 4,000 points at 0.1% noise, 64 against 16: 0.00257 -> 0.0022 at 2.5 spacings per
+  /// period, 0.00161 -> 0.00128 at 3, in a third more time (doc/results.md, session 36).
+  std::size_t kept = 64;
   /// Seeds, `seed_spacing` low-resolution bins apart among the refitted patches (spread_patches()), take
   /// their `candidates` from the kd-tree; the other patches rank what the seeds within `seed_reach` seed
   /// spacings propose (propagated_candidates(): the `neighbours` patches nearest where each of a seed's
@@ -872,6 +876,9 @@ private:
     // accurate there, 11% at 0.01% (session 22). Since session 27 the registration compares samples with
     // fields (registered_sample_difference()), not two fields bin by bin. The merged ones are polished
     // from a finer scale. A candidate with fewer than 10 samples over the other's field is not ranked.
+    // Since session 36 the registered candidates are ranked by the query's samples alone (as they were
+    // before their registration) and 64 are kept, not 16: on a bumpy sphere at 0.1% noise 0.00257 ->
+    // 0.0022 at 2.5 spacings per period, where each change alone gains 3% and 1%.
     difference.assign(w.found.size(), std::numeric_limits<double>::infinity());
     for(std::size_t k = 0; k < w.found.size(); ++k)
     {
@@ -883,7 +890,13 @@ private:
       m.du = r.du;
       m.dv = r.dv;
       m.dh = r.dh;
-      difference[k] = refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m, 0.5, sp.ranking_scale);
+      // registered on both directions (refine_on_fine_fields()), ranked by the query's samples alone: the
+      // twin's samples, lifted, are judged by the query's field where it errs
+      if(std::isfinite(refine_on_fine_fields(patches, surface, i, half, 0.5 * lg.bin_width, m, 0.5, sp.ranking_scale)))
+      {
+        Oriented_match registered = m; // query_sample_difference() sets the height offset
+        difference[k] = query_sample_difference(patches, surface, i, half, registered);
+      }
     }
     order.resize(w.found.size());
     for(std::size_t k = 0; k < order.size(); ++k)
