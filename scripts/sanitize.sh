@@ -24,7 +24,10 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
 # PatchSynthesis.KernelHeights* run here on smaller inputs; and estimate_super_resolution_parameters()'s
 # round trip (two default runs, with the merge since session 35, and an estimate: 434 s under the
-# sanitizers; ProgressIsMonotone and InputIsNotModified run the same default run here); and
-# test_evaluation, not built here
+# sanitizers); and the two interface tests that run a default run only to watch its progress and its
+# input (ProgressIsMonotoneAndReachesOne, InputIsNotModified: 130 s each under the sanitizers in session
+# 36's CI), whose default run, the merge included, ReportAndOrientedOutput, FlatPlaneIsProcessed,
+# DuplicatedPointsAreProcessed and FarOutliersAreProcessed run here four times; and test_evaluation, not
+# built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|test_evaluation_NOT_BUILT"

@@ -142,8 +142,9 @@ int main(int argc, char** argv)
                 << ", at most " << report.maximum_number_of_similar_patches << " similar patches"
                 << (report.robust ? (report.robust_frames ? ", robust (L1 frames" : ", robust (least-squares frames")
                                   : ", least squares (frames")
-                << ": median quadric residual " << report.median_frame_residual << " spacings)"
-                << (report.registration ? ", registered" : "") << ", " << report.number_of_threads << " threads\n";
+                << ": median quadric residual " << report.median_frame_residual << " spacings, fitted within "
+                << report.frame_radius << ")" << (report.registration ? ", registered" : "") << ", "
+                << report.number_of_threads << " threads\n";
       if(report.number_of_patches_with_merged_samples)
         std::cout << "merged similar samples: " << report.number_of_patches_with_merged_samples
                   << " patches refitted with " << report.mean_number_of_merged_samples

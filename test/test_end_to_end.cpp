@@ -106,11 +106,11 @@ INSTANTIATE_TEST_SUITE_P(PeriodInSpacings, TexturedTorus, ::testing::Values(2., 
 // Issue 9's goal at default parameters: on a texture of 2.5 to 4 input spacings per period the output is
 // at most half as far from the surface as the best of APSS, RIMLS, EAR and the local fit at 0.01% noise,
 // and at most 0.7 of it at 0.1%, covering the surface better than EAR. Measured on this sphere of 3,000
-// points: 0.08, 0.14 and 0.18 at periods 4, 3 and 2.5 and 0.01% noise, 0.39 at period 3 and 0.1% (session
-// 36; 0.23 and 0.48 before it); the bounds, 0.2, 0.3, 0.45 and 0.7, fail without the merge (on 4,000
-// points 0.28, 0.35, 0.55 and 0.91, doc/results.md, session 33). Not asserted: period 2.5 at 0.1%, 0.70 on
-// 4,000 points but 1.21 on these 3,000, where the merge's wide patches' frames span more than the sphere's
-// radius (doc/results.md, session 36).
+// points: 0.07, 0.12 and 0.24 at periods 4, 3 and 2.5 and 0.01% noise, 0.37 and 0.61 at periods 3 and 2.5
+// and 0.1% (session 37, the frames' fit at most the sphere's radius, frame_fit_radius(); session 36: 0.08,
+// 0.14, 0.18, 0.39 and 1.21, the merge's wide patches' frames fitted over more than the sphere's radius);
+// the first four bounds fail without the merge (on 4,000 points 0.28, 0.35, 0.55 and 0.91,
+// doc/results.md, session 33), the last without the bound on the frames' fit.
 struct Goal
 {
   double period, noise, bound;
@@ -132,7 +132,7 @@ TEST_P(DefaultRun, BeatsEveryClassicalMethodWhereTheDetailRepeats)
 
 INSTANTIATE_TEST_SUITE_P(BumpySphere, DefaultRun,
                          ::testing::Values(Goal{4., 0.0001, 0.2}, Goal{3., 0.0001, 0.3}, Goal{2.5, 0.0001, 0.45},
-                                           Goal{3., 0.001, 0.7}),
+                                           Goal{3., 0.001, 0.7}, Goal{2.5, 0.001, 0.7}),
                          [](const ::testing::TestParamInfo<Goal>& info) {
                            // Period2_5Noise0_01: the period in spacings, the noise in percent of the diagonal
                            auto text = [](double x) {

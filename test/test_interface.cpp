@@ -151,16 +151,16 @@ TEST(Interface, RefusalsSayTheReasonWithItsFigures)
 
 TEST(Interface, ReportAndOrientedOutput)
 {
-  const auto in = bumpy_sphere(1500, 5);
+  const auto in = bumpy_sphere(1000, 5);
   PSR::Super_resolution_report report;
   std::vector<PN> bad = in;
   bad[7].first = K::Point_3(std::numeric_limits<double>::quiet_NaN(), 0, 0);
   bad[9].second = K::Vector_3(0, 0, 0);
   const auto out =
-      run(bad, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(4500));
-  EXPECT_EQ(out.size(), 4500u);
+      run(bad, PSR::parameters::report(&report).point_map(pm).normal_map(nm).number_of_output_points(3000));
+  EXPECT_EQ(out.size(), 3000u);
   EXPECT_EQ(report.number_of_dropped_points, 2u);
-  EXPECT_EQ(report.number_of_output_points, 4500u);
+  EXPECT_EQ(report.number_of_output_points, 3000u);
   EXPECT_GT(report.patch_radius, 0);
   EXPECT_GE(report.number_of_super_resolution_bins, report.number_of_low_resolution_bins);
   EXPECT_FALSE(report.cancelled);
@@ -169,6 +169,10 @@ TEST(Interface, ReportAndOrientedOutput)
   EXPECT_LT(report.median_frame_residual, 0.3);
   EXPECT_TRUE(report.robust);
   EXPECT_FALSE(report.robust_frames);
+  // the frames' fit: three patch radii, but no wider than the sphere's radius, 1 (frame_fit_radius())
+  EXPECT_GT(report.frame_radius, report.patch_radius);
+  EXPECT_LT(report.frame_radius, 3 * report.patch_radius);
+  EXPECT_LT(report.frame_radius, 1.);
   for(const PN& p : out)
   {
     const K::Vector_3 radial = p.first - CGAL::ORIGIN;
@@ -523,9 +527,9 @@ TEST(Robustness, FarOutliersAreProcessed)
   const auto np = PSR::parameters::default_values().point_map(pm).normal_map(nm);
   std::mt19937 rng(11);
   // 5% far outliers, no preprocessing: a valid output, mostly on the surface
-  auto noisy = bumpy_sphere(1500, 13);
+  auto noisy = bumpy_sphere(1000, 13);
   std::normal_distribution<double> G(0, 1);
-  for(int i = 0; i < 75; ++i)
+  for(int i = 0; i < 50; ++i)
   {
     K::Vector_3 v(G(rng), G(rng), G(rng));
     noisy.emplace_back(CGAL::ORIGIN + 3. * v, K::Vector_3(0, 0, 1));

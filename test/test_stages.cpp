@@ -259,6 +259,36 @@ TEST(LocalFrame, MedianCurvatureIsTheSurfacesUnderTheDetail)
               1e-15);
 }
 
+// The frames' fit spans three patch radii but no more than the smaller radius of curvature: a sphere's
+// radius bounds it, a cylinder (curved one way) and a plane do not.
+TEST(LocalFrame, FitSpansAtMostTheSmallerRadiusOfCurvature)
+{
+  const double patch_radius = 0.2, wide = 3 * patch_radius; // the merge's 6 spacings on 3,000 points
+  const Cloud ball = sphere(0.6, 3000, 8);
+  const double round = median_frames(ball.p, ball.n, Point_index(ball.p), wide).smaller_curvature;
+  EXPECT_GT(round, 0.9 / 0.6);
+  EXPECT_LT(round, 1.5 / 0.6); // over a ball as wide as the sphere the quadric bends more than it
+  const double bounded = frame_fit_radius(patch_radius, round);
+  EXPECT_LT(bounded, 0.55); // not the 0.6 of three patch radii
+  EXPECT_NEAR(bounded, 1. / round, 1e-12);
+  // a cylinder of radius 0.4, no more densely sampled
+  Cloud tube;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> U(0, 1);
+  for(int i = 0; i < 3000; ++i)
+  {
+    const double a = 2 * pi * U(rng), z = 1.6 * U(rng);
+    tube.n.emplace_back(std::cos(a), std::sin(a), 0.);
+    tube.p.push_back(Vec3(0.4 * tube.n.back().x(), 0.4 * tube.n.back().y(), z));
+  }
+  const Frame_medians straight = median_frames(tube.p, tube.n, Point_index(tube.p), wide);
+  EXPECT_GT(straight.curvature, 0.9 / 0.4);
+  EXPECT_LT(straight.smaller_curvature, 0.1 / 0.4);
+  EXPECT_EQ(frame_fit_radius(patch_radius, straight.smaller_curvature), wide);
+  // no curvature, or none measured: three patch radii
+  EXPECT_EQ(frame_fit_radius(patch_radius, 0.), wide);
+}
+
 TEST(LocalFrame, RefusesTooFewOrCollinearPoints)
 {
   std::vector<Vec3> few{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};

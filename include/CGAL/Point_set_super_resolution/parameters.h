@@ -78,6 +78,9 @@ struct Super_resolution_report
   unsigned int number_of_super_resolution_bins = 0; ///< grid side m_sr
   unsigned int maximum_number_of_similar_patches = 0;
   bool robust = true;
+  /// the radius of the quadric frames' fit: three patch radii, but at most the surface's smaller median
+  /// radius of curvature (a sphere's radius)
+  double frame_radius = 0;
   /// the median RMS residual of least-squares quadric frames, in average spacings (noise and detail)
   double median_frame_residual = 0;
   /// whether the frames were fitted on the L1 cost (`robust` and a median residual over 0.3 spacings:

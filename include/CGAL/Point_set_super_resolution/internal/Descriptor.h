@@ -154,10 +154,11 @@ struct Patch_builder
 /// absolute principal curvature, the surface's under the detail where `radius` spans a few of its
 /// periods (over 9 spacings at 4,000 points: 1.79 on a bumpy sphere of radius 0.6, 2.67 on a textured
 /// cylinder of radius 0.4, 0.19 on a sinusoid plane, 5.28 on a torus whose tube has a radius of 0.25, over
-/// which the quadric bends). Both 0 when no probe could be fitted.
+/// which the quadric bends); `smaller_curvature`, the smaller absolute principal curvature (a sphere's
+/// 1 / radius, a cylinder's 0: frame_fit_radius()). All 0 when no probe could be fitted.
 struct Frame_medians
 {
-  double residual = 0, curvature = 0;
+  double residual = 0, curvature = 0, smaller_curvature = 0;
 };
 inline Frame_medians median_frames(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
                                    const Point_index& index, double radius, std::size_t probes = 200)
@@ -165,7 +166,7 @@ inline Frame_medians median_frames(const std::vector<Vec3>& points, const std::v
   const std::size_t n = points.size(), stride = std::max<std::size_t>(1, n / std::max<std::size_t>(probes, 1));
   std::vector<std::uint32_t> nb;
   std::vector<Vec3> fit_points;
-  std::vector<double> residuals, curvatures;
+  std::vector<double> residuals, curvatures, smaller_curvatures;
   for(std::size_t i = 0; i < n; i += stride)
   {
     index.radius_query(points[i], radius, nb);
@@ -176,6 +177,7 @@ inline Frame_medians median_frames(const std::vector<Vec3>& points, const std::v
     {
       residuals.push_back(rms);
       curvatures.push_back(std::max(std::abs(f.k1), std::abs(f.k2)));
+      smaller_curvatures.push_back(std::min(std::abs(f.k1), std::abs(f.k2)));
     }
   }
   Frame_medians m;
@@ -186,8 +188,25 @@ inline Frame_medians median_frames(const std::vector<Vec3>& points, const std::v
   std::nth_element(curvatures.begin(), curvatures.begin() + h, curvatures.end());
   m.residual = residuals[h];
   m.curvature = curvatures[h];
+  std::nth_element(smaller_curvatures.begin(), smaller_curvatures.begin() + h, smaller_curvatures.end());
+  m.smaller_curvature = smaller_curvatures[h];
   return m;
 }
+
+/// The radius of the quadric frames' fit: three patch radii (Patch_parameters::fit_radius_factor), but no
+/// more than the surface's smaller radius of curvature, 1 / `smaller_curvature` (the median of the frames
+/// fitted over three patch radii, median_frames(); 0: no bound). Over a ball wider than a sphere's radius
+/// the quadric no longer models the surface under the detail, while a cylinder (curved one way) or a torus
+/// (curved mostly one way) is modelled over 1.2 times its tube's radius. The merge's 6-spacing patches hit the bound on
+/// a bumpy sphere of radius 0.6 sampled by 3,000 points (a fit over 0.61 capped at 0.45): at 2.5 spacings per period
+/// and 0.1% noise 0.00238 instead of 0.00431, where the run without the merge gives 0.00314; the bound over the larger
+/// curvature instead costs the knurled torus 3 to 27% (doc/results.md, session 37).
+inline double frame_fit_radius(double patch_radius, double smaller_curvature)
+{
+  const double wide = Patch_parameters::fit_radius_factor * patch_radius;
+  return smaller_curvature > 0 ? std::min(wide, 1. / smaller_curvature) : wide;
+}
+
 inline double median_frame_residual(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
                                     const Point_index& index, double radius, std::size_t probes = 200)
 {
