@@ -317,15 +317,10 @@ private:
     pp.robust = s.robust;
     if(!s.base_frames)
       pp.frame_radius = s.patch_radius;
-    else
-    {
-      // three patch radii, at most the smaller radius of curvature of the frames fitted so
-      const double wide = Patch_parameters::fit_radius_factor * s.patch_radius;
-      const double bounded =
-          frame_fit_radius(s.patch_radius, median_frames(points, normals, index, wide).smaller_curvature);
-      if(bounded < wide)
-        pp.frame_radius = bounded;
-    }
+    else // three patch radii, at most the smaller radius of curvature of the frames fitted so
+      pp.frame_radius = frame_fit_radius(
+          s.patch_radius, median_frames(points, normals, index, Patch_parameters::fit_radius_factor * s.patch_radius)
+                              .smaller_curvature);
     report.frame_radius = pp.fit_radius();
     const double frame_residual = median_frame_residual(points, normals, index, s.patch_radius);
     report.median_frame_residual = frame_residual / spacing;
