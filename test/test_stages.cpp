@@ -1414,6 +1414,60 @@ TEST(SimilarSamples, RegistrationOfSamplesOnFieldsBeatsFieldsOnFields)
   EXPECT_LT(e_samples, 0.75 * e_fields);
 }
 
+// Registered onto estimates, not the truth: the query's and the copy's fine fields are kernel fits of their
+// own sparse, noisy samples (50 each, noise a tenth of the detail's amplitude), and the copy starts where
+// the low-resolution comparison leaves it (the identity, 0.1 radian and 0.05 off). The registration
+// (refine_on_fine_fields()) brings the copy's lifted samples nearer the query's true surface: the squared
+// height error they carry beyond their noise (the exact registration's error) falls by more than half
+// (measured 0.0195 unregistered, 0.0143 registered, 0.0104 exact: 0.35 of the excess). Not to the noise:
+// the turn is recovered to 0.05 radian and the shift to 0.03 only, the estimated fields' errors between
+// their samples being of the size of what a finer registration would correct (doc/algorithm.md).
+TEST(SimilarSamples, RegistrationOntoEstimatedFieldsReducesTheLiftedHeightError)
+{
+  const Oriented_match truth = registration_truth();
+  const double noise = 0.01;
+  double e_start = 0, e_registered = 0, e_exact = 0;
+  std::size_t count = 0;
+  for(unsigned seed = 0; seed < 20; ++seed)
+  {
+    const Patch_set ps = registration_patches(bumps, truth, 50, noise, false, 200 + seed);
+    const Super_resolved_surface surface = registration_fields(ps, bumps, truth, true, 0.17);
+    // the height error of the copy's samples lifted by `m`, against the query's true surface
+    auto lifted_error = [&](const Oriented_match& m, double& sum) {
+      std::size_t c = 0;
+      for(std::size_t k = ps.sample_offset[1]; k < ps.sample_offset[2]; ++k)
+      {
+        double lu, lv;
+        m.lift(ps.samples[k].u, ps.samples[k].v, lu, lv);
+        if(lu * lu + lv * lv > 0.81)
+          continue;
+        sum += std::pow(ps.samples[k].h + m.dh - bumps(lu, lv, 0.), 2);
+        ++c;
+      }
+      return c;
+    };
+    Oriented_match start, exact = truth;
+    start.patch = exact.patch = 1;
+    registered_sample_difference(ps, surface, 0, 0.9, start); // the height offset at the start
+    exact.dh = 0.2;
+    Oriented_match registered = start;
+    ASSERT_TRUE(std::isfinite(refine_on_fine_fields(ps, surface, 0, 0.9, 0.1, registered)));
+    count += lifted_error(start, e_start);
+    lifted_error(registered, e_registered);
+    lifted_error(exact, e_exact);
+  }
+  e_start = std::sqrt(e_start / double(count));
+  e_registered = std::sqrt(e_registered / double(count));
+  e_exact = std::sqrt(e_exact / double(count));
+  std::printf("lifted samples' height error (RMS, 20 copies): unregistered %.5f, registered onto the estimated "
+              "fields %.5f, exact registration %.5f\n",
+              e_start, e_registered, e_exact);
+  const double excess_start = e_start * e_start - e_exact * e_exact,
+               excess_registered = e_registered * e_registered - e_exact * e_exact;
+  EXPECT_GT(excess_start, e_exact * e_exact); // the start is off by more than the noise
+  EXPECT_LT(excess_registered, 0.5 * excess_start);
+}
+
 // Before the 16 are kept, the candidates that the low-resolution comparison finds are ranked again by
 // the query's own samples against their fields in the orientation it chose (keep_best_candidates(),
 // query_sample_difference()): on 7x7 readings of sparse, noisy fields (50 samples, about 3 per period of
