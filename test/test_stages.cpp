@@ -1749,11 +1749,14 @@ bool fit_own_field(const Sinusoid_scan& s, std::size_t i, const Kernel_parameter
   return true;
 }
 
-std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side)
+/// Every patch's fine field from its own samples, with the kernel choose_kernel() chooses, or `given`;
+/// with `measured_only`, only those that fine_field_error() measures.
+std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side, const Kernel_parameters* given = nullptr,
+                                       bool measured_only = false)
 {
   auto o = std::make_unique<Own_fields>();
   const double spacing = std::sqrt(4. * s.L * s.L / double(s.c.p.size()));
-  o->kp = choose_kernel(s.patches, s.pp.radius, spacing, 150);
+  o->kp = given ? *given : choose_kernel(s.patches, s.pp.radius, spacing, 150);
   Super_resolved_surface& surface = o->surface;
   surface.patches = &s.patches;
   surface.centres = s.index.get();
@@ -1765,7 +1768,8 @@ std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side)
   surface.bin_valid.assign(n * nsr, 0);
   surface.patch_valid.assign(n, 0);
   for(std::size_t i = 0; i < n; ++i)
-    if(s.patches.patch_valid[i])
+    if(s.patches.patch_valid[i] &&
+       (!measured_only || (i % 19 == 0 && std::abs(s.c.p[i].x()) <= 0.5 && std::abs(s.c.p[i].y()) <= 0.5)))
       surface.patch_valid[i] = fit_own_field(s, i, o->kp, surface);
   return o;
 }
@@ -1802,6 +1806,41 @@ double fine_field_error(const Sinusoid_scan& s, const Super_resolved_surface& su
   return std::sqrt(e / double(n));
 }
 } // namespace
+
+// The kernel's length and nugget are chosen by leave-one-out over grids whose ends are not what a surface
+// without detail takes: on a gentle wave (a period of 5 patch radii, nothing but the shape over the
+// quadric frames; noise 0.05% and 0.2% of the side) the chosen kernel is longer than the old grid's end
+// (2 spacings, nugget 10) and its fine fields are more accurate than those of the most accurate kernel
+// of the old grids, chosen by the truth (measured 4 spacings: 0.000155 against 0.000218, 0.00052 against
+// 0.00076). On a 4,000-point untextured torus the old end was chosen at every noise (doc/results.md,
+// session 38). Fails if the grids are cut back to it.
+TEST(PatchSynthesis, ChosenKernelIsNotTheGridsEndOnAnUntexturedNoisySurface)
+{
+  for(double noise : {0.0005, 0.002}) // 0.05% and 0.2% of the side
+  {
+    const auto s =
+        height_field_scan([](double x, double y) { return 0.05 * std::sin(2 * pi * x) * std::cos(2 * pi * y / 1.5); },
+                          2500, 0.25, 0.01, 5, noise, 11);
+    const auto chosen = own_fields(*s, 13, nullptr, true);
+    const double spacing = std::sqrt(4. * s->L * s->L / double(s->c.p.size()));
+    // the most accurate kernel of the old grids, by the truth
+    double e_old = std::numeric_limits<double>::infinity();
+    for(double length : {0.5, 0.7, 1.0, 1.4, 2.0})
+      for(double nugget : {1e-4, 1e-3, 1e-2, 1e-1, 1., 10.})
+      {
+        Kernel_parameters kp = chosen->kp;
+        kp.length = length * spacing;
+        kp.nugget = nugget;
+        e_old = std::min(e_old, fine_field_error(*s, own_fields(*s, 13, &kp, true)->surface));
+      }
+    const double e_chosen = fine_field_error(*s, chosen->surface);
+    std::printf(
+        "noise %g: kernel chosen: length %.2f spacings, nugget %g; field error %.6f, the old grids' best %.6f\n", noise,
+        chosen->kp.length / spacing, chosen->kp.nugget, e_chosen, e_old);
+    EXPECT_GT(chosen->kp.length, 2.1 * spacing);
+    EXPECT_LT(e_chosen, 0.85 * e_old);
+  }
+}
 
 // The goal the notes set: on a sinusoid sampled at 5 to 10 points per period, the super-resolved
 // heights with similar patches beat the same patch alone at the same grid. The patch's own kernel field

@@ -624,14 +624,17 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   return use_prior;
 }
 
-/// The kernel for the fine fields of `patches`: the length (0.5 to 2 times `spacing`) and nugget
-/// (1e-4 to 10) whose leave-one-out error over the own samples of up to `probes` patches, within half
+/// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget
+/// (1e-4 to 1000) whose leave-one-out error over the own samples of up to `probes` patches, within half
 /// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
-/// reach to the detail, without a parameter.
+/// reach to the detail, without a parameter. The grids reach far enough that their ends are not what is
+/// chosen where nothing but noise and the shape are to be fitted: until session 38 they stopped at 2
+/// spacings and 10, where an untextured torus of 4,000 points took the longest length at every noise and
+/// the bumpy sphere at 0.5% noise both ends (doc/results.md, session 38).
 inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, double spacing, std::size_t probes)
 {
-  const double lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0};
-  const double nuggets[] = {1e-4, 1e-3, 1e-2, 1e-1, 1., 10.};
+  const double lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0};
+  const double nuggets[] = {1e-4, 1e-3, 1e-2, 1e-1, 1., 10., 100., 1000.};
   double best = std::numeric_limits<double>::infinity();
   Kernel_parameters chosen;
   chosen.length = spacing;
