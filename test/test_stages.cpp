@@ -2122,15 +2122,19 @@ TEST(PatchSynthesis, KernelFieldFillsASamplingGapAndStopsAtTheDataBorder)
   EXPECT_LT(gap_error, 0.4 * gap_height); // measured 0.31
 }
 
-// The goal: similar patches that do not make a patch more accurate are not used. Not reached at the
-// stage level (measured: 0.00103 with them against 0.00079 alone): the leave-one-out comparison at the
-// patch's own samples still takes priors that are worse between them. In the pipeline the two are
-// equal (knurled torus at 10,000 points, the same grid: 0.00164 against 0.00163).
-TEST(PatchSynthesis, DISABLED_SimilarPatchesNeverMakeTheKernelFieldWorse)
+// The goal: similar patches that do not make a patch more accurate are not used (kernel_field()'s
+// leave-one-out choice of their field as its prior). Disabled while it failed (0.00103 with them against
+// 0.00079 alone, the comparison at the patch's own samples taking priors that were worse between them);
+// enabled in session 38, when it was found passing: with the kernel chosen (2.8 spacings) the field is
+// 0.000025 with the similar patches' prior and without, with the old grid's choice (2 spacings) 0.000008
+// both. It fails if the prior is taken where it does not predict the own samples better.
+TEST(PatchSynthesis, SimilarPatchesNeverMakeTheKernelFieldWorse)
 {
   const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0., 11);
   const Kernel_parameters kp = choose_kernel(s->patches, s->pp.radius, std::sqrt(4. / 2500.), 150);
   const Sr_errors e = sr_errors(*s, 10, 16, kp);
+  std::printf("kernel length %.2f spacings, nugget %g: with similar patches %.6f, alone %.6f\n",
+              kp.length / std::sqrt(4. / 2500.), kp.nugget, e.similar, e.alone);
   EXPECT_LT(e.similar, 1.02 * e.alone);
 }
 
