@@ -1807,14 +1807,14 @@ double fine_field_error(const Sinusoid_scan& s, const Super_resolved_surface& su
 }
 } // namespace
 
-// The kernel's length and nugget are chosen by leave-one-out over grids whose ends are not what a surface
-// without detail takes: on a gentle wave (a period of 5 patch radii, nothing but the shape over the
-// quadric frames; noise 0.05% and 0.2% of the side) the chosen kernel is longer than the old grid's end
-// (2 spacings, nugget 10) and its fine fields are more accurate than those of the most accurate kernel
-// of the old grids, chosen by the truth (measured 4 spacings: 0.000155 against 0.000218, 0.00052 against
-// 0.00076). On a 4,000-point untextured torus the old end was chosen at every noise (doc/results.md,
-// session 38). Fails if the grids are cut back to it.
-TEST(PatchSynthesis, ChosenKernelIsNotTheGridsEndOnAnUntexturedNoisySurface)
+// The kernel's length and nugget are chosen by leave-one-out over grids that reach past what a surface
+// without detail took when they stopped at 2 spacings: on a gentle wave (a period of 5 patch radii,
+// nothing but the shape over the quadric frames; noise 0.05% and 0.2% of the side) the chosen kernel is
+// longer than the old grid's end (2 spacings, nugget 10) and its fine fields are more accurate than
+// those of the most accurate kernel of the old grids, chosen by the truth (measured 4 spacings: 0.000155
+// against 0.000218, 0.00052 against 0.00076). On a 4,000-point untextured torus the old end was chosen
+// at every noise (doc/results.md, session 38). Fails if the grids are cut back to it.
+TEST(PatchSynthesis, ChosenKernelIsLongerThanTheOldGridsEndOnAnUntexturedNoisySurface)
 {
   for(double noise : {0.0005, 0.002}) // 0.05% and 0.2% of the side
   {

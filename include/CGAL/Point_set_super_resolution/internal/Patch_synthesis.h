@@ -627,10 +627,11 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
 /// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget
 /// (1e-4 to 1000) whose leave-one-out error over the own samples of up to `probes` patches, within half
 /// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
-/// reach to the detail, without a parameter. The grids reach far enough that their ends are not what is
-/// chosen where nothing but noise and the shape are to be fitted: until session 38 they stopped at 2
-/// spacings and 10, where an untextured torus of 4,000 points took the longest length at every noise and
-/// the bumpy sphere at 0.5% noise both ends (doc/results.md, session 38).
+/// reach to the detail, without a parameter. Until session 38 the grids stopped at 2 spacings and 10,
+/// and an untextured torus of 4,000 points took one of those ends at every noise, the bumpy sphere at 0.5%
+/// noise both: the choice was the grid's. Both now take 4 spacings, again the longest (longer kernels reach
+/// farther past the patch, kernel_field()'s extent being its radius plus 3 lengths, and cost time); textured
+/// shapes keep their kernels (doc/results.md, session 38).
 inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, double spacing, std::size_t probes)
 {
   const double lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0};
