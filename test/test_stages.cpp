@@ -1749,6 +1749,13 @@ bool fit_own_field(const Sinusoid_scan& s, std::size_t i, const Kernel_parameter
   return true;
 }
 
+/// the patches fine_field_error() measures where they have a field (is_measured())
+bool is_measured_patch(const Sinusoid_scan& s, std::size_t i)
+{
+  const Vec3& p = s.c.p[i];
+  return i % 19 == 0 && std::abs(p.x()) <= 0.5 && std::abs(p.y()) <= 0.5;
+}
+
 /// Every patch's fine field from its own samples, with the kernel choose_kernel() chooses, or `given`;
 /// with `measured_only`, only those that fine_field_error() measures.
 std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side, const Kernel_parameters* given = nullptr,
@@ -1768,8 +1775,7 @@ std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side, cons
   surface.bin_valid.assign(n * nsr, 0);
   surface.patch_valid.assign(n, 0);
   for(std::size_t i = 0; i < n; ++i)
-    if(s.patches.patch_valid[i] &&
-       (!measured_only || (i % 19 == 0 && std::abs(s.c.p[i].x()) <= 0.5 && std::abs(s.c.p[i].y()) <= 0.5)))
+    if(s.patches.patch_valid[i] && (!measured_only || is_measured_patch(s, i)))
       surface.patch_valid[i] = fit_own_field(s, i, o->kp, surface);
   return o;
 }
@@ -1777,8 +1783,7 @@ std::unique_ptr<Own_fields> own_fields(const Sinusoid_scan& s, int sr_side, cons
 /// the patches fine_field_error() measures
 bool is_measured(const Sinusoid_scan& s, const Super_resolved_surface& surface, std::size_t i)
 {
-  const Vec3& p = s.c.p[i];
-  return i % 19 == 0 && std::abs(p.x()) <= 0.5 && std::abs(p.y()) <= 0.5 && surface.patch_valid[i];
+  return is_measured_patch(s, i) && surface.patch_valid[i];
 }
 
 double fine_field_error(const Sinusoid_scan& s, const Super_resolved_surface& surface)
@@ -2131,10 +2136,11 @@ TEST(PatchSynthesis, KernelFieldFillsASamplingGapAndStopsAtTheDataBorder)
 TEST(PatchSynthesis, SimilarPatchesNeverMakeTheKernelFieldWorse)
 {
   const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0., 11);
-  const Kernel_parameters kp = choose_kernel(s->patches, s->pp.radius, std::sqrt(4. / 2500.), 150);
+  const double spacing = std::sqrt(4. / 2500.);
+  const Kernel_parameters kp = choose_kernel(s->patches, s->pp.radius, spacing, 150);
   const Sr_errors e = sr_errors(*s, 10, 16, kp);
-  std::printf("kernel length %.2f spacings, nugget %g: with similar patches %.6f, alone %.6f\n",
-              kp.length / std::sqrt(4. / 2500.), kp.nugget, e.similar, e.alone);
+  std::printf("kernel length %.2f spacings, nugget %g: with similar patches %.6f, alone %.6f\n", kp.length / spacing,
+              kp.nugget, e.similar, e.alone);
   EXPECT_LT(e.similar, 1.02 * e.alone);
 }
 
