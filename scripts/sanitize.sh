@@ -27,7 +27,9 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # sanitizers); and the two interface tests that run a default run only to watch its progress and its
 # input (ProgressIsMonotoneAndReachesOne, InputIsNotModified: 130 s each under the sanitizers in session
 # 36's CI), whose default run, the merge included, ReportAndOrientedOutput, FlatPlaneIsProcessed,
-# DuplicatedPointsAreProcessed and FarOutliersAreProcessed run here four times; and test_evaluation, not
-# built here
+# DuplicatedPointsAreProcessed and FarOutliersAreProcessed run here four times; the kernel choice's two
+# comparisons on sinusoid scans (ChosenKernelIsLongerThanTheOldGridsEnd..., 324 s under the sanitizers,
+# SimilarPatchesNeverMakeTheKernelFieldWorse, 72 s, in session 38's CI), whose choose_kernel() and
+# kernel_field() KernelHeightsBeatTheLocalPlane... runs here; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|test_evaluation_NOT_BUILT"
