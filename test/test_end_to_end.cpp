@@ -233,7 +233,8 @@ TEST(EndToEnd, KernelShapesWinWhereTheDetailRepeatsAndCostNothingElsewhere)
 }
 
 // No texture: super-resolution must not hallucinate detail, and an untextured shape is never less
-// accurate than APSS (issue 9): the default run against the classical methods, at 0.01% and 0.1% noise.
+// accurate than APSS (issue 9): the default run against the classical methods, at 0.01% and 0.1% noise,
+// and no less accurate than the run without the merge (it is that run: the merge is off).
 TEST(EndToEnd, SmoothShapeIsNotDegraded)
 {
   for(double noise : {0.0001, 0.001})
@@ -243,6 +244,10 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
     EXPECT_LT(o.qsr.accuracy, o.best_classical.accuracy) << "noise " << noise << ": " << o.best_classical_name;
     EXPECT_LT(o.qsr.coverage, 1.05 * o.ear.coverage) << "noise " << noise;
     EXPECT_LT(o.qsr.p99, 3 * o.local_fit.p99) << "noise " << noise;
+    // a similar patch that does not make a patch more accurate is not used: the scan has no detail
+    // (its own samples choose the smoothest kernel), and the default run is the run without the merge
+    EXPECT_EQ(o.qsr.accuracy, evaluate("smooth-torus", 4000, 4., without_merge(), noise).qsr.accuracy)
+        << "noise " << noise;
   }
   // nor take its noise for waves (stage 4's fine fields, the ones the merge starts from)
   psr::Qsr_options no_waves = without_merge();

@@ -19,7 +19,7 @@ typedef std::pair<K::Point_3, K::Vector_3> PN;
 namespace PSR = CGAL::Point_set_super_resolution;
 const double pi = 3.14159265358979323846;
 
-std::vector<PN> bumpy_sphere(std::size_t n, unsigned seed)
+std::vector<PN> bumpy_sphere(std::size_t n, unsigned seed, double amplitude = 0.01, double noise = 0.)
 {
   std::mt19937 rng(seed);
   std::normal_distribution<double> G(0, 1);
@@ -28,7 +28,9 @@ std::vector<PN> bumpy_sphere(std::size_t n, unsigned seed)
   {
     K::Vector_3 d(G(rng), G(rng), G(rng));
     d = d / std::sqrt(d.squared_length());
-    const double r = 1. + 0.01 * std::cos(20 * d.x()) * std::cos(20 * d.y()) * std::cos(20 * d.z());
+    double r = 1. + amplitude * std::cos(20 * d.x()) * std::cos(20 * d.y()) * std::cos(20 * d.z());
+    if(noise > 0)
+      r += noise * G(rng);
     v.emplace_back(CGAL::ORIGIN + r * d, d);
   }
   return v;
@@ -437,6 +439,30 @@ TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
   ASSERT_EQ(a.size(), b.size());
   for(std::size_t i = 0; i < a.size(); ++i)
     ASSERT_EQ(a[i].first, b[i].first) << i;
+}
+
+// The merge runs where the scan has a detail for it: on a smooth sphere with noise of 0.1% of its radius,
+// whose own samples choose the smoothest kernel, the default run is the run without it, byte for byte,
+// and says why; the bumps keep it. (Without noise, the sphere's own samples choose 2.8 spacings and a
+// nugget of 1e-4, and the merge runs.)
+TEST(Interface, MergeIsOffWhereTheScanHasNoDetail)
+{
+  const auto in = bumpy_sphere(1000, 10, 0., 0.001);
+  PSR::Super_resolution_report r, off;
+  const auto a = run(in, PSR::parameters::report(&r).point_map(pm).normal_map(nm));
+  const auto b = run(in, PSR::parameters::merge_similar_samples(false).report(&off).point_map(pm).normal_map(nm));
+  EXPECT_FALSE(r.merge_similar_samples);
+  EXPECT_FALSE(off.merge_similar_samples);
+  EXPECT_EQ(r.number_of_patches_with_merged_samples, 0u);
+  std::map<std::string, std::string> why(r.parameter_reasons.begin(), r.parameter_reasons.end());
+  EXPECT_EQ(why["merge_similar_samples"].rfind("off: ", 0), 0u) << why["merge_similar_samples"];
+  EXPECT_NE(why["merge_similar_samples"].find("the smoothest"), std::string::npos) << why["merge_similar_samples"];
+  EXPECT_EQ(why["patch_radius"].rfind("3 average spacings", 0), 0u) << why["patch_radius"];
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+  EXPECT_TRUE(CGAL::estimate_super_resolution_parameters<CGAL::Parallel_tag>(
+                  bumpy_sphere(1000, 10), PSR::parameters::point_map(pm).normal_map(nm))
+                  .merge_similar_samples);
 }
 
 TEST(Interface, InputIsNotModified)

@@ -11,7 +11,7 @@ check() { # description, condition (a command)
   if eval "$2"; then echo "ok: $1"; else echo "FAILED: $1"; failures=$((failures + 1)); fi
 }
 
-"$gen" knurled-torus "$dir/in.xyz" --points 3000 --period 0.05 --amplitude 0.004 > /dev/null
+"$gen" knurled-torus "$dir/in.xyz" --points 3000 --period 0.1 --amplitude 0.008 > /dev/null
 n_in=$(wc -l < "$dir/in.xyz")
 
 out=$("$tool" "$dir/in.xyz" -o "$dir/out.xyz" 2>&1); rc=$?

@@ -144,7 +144,14 @@ namespace CGAL {
                              of APSS, RIMLS, EAR and a local fit at 0.01% noise, 0.18 to 0.82 at 0.1%;
                              without it up to 1.05) and slower (2 to 7 times: a 20,000-point knurled
                              torus takes 153 s against 23 s on 2 cores); `false` is the fast run, whose
-                             fine fields are fitted to each patch's own samples; not in the paper}
+                             fine fields are fitted to each patch's own samples; not in the paper. It runs
+                             only where the scan has a detail for it: where the kernel that leave-one-out
+                             chooses over the own samples of 150 patches of 3 spacings is the smoothest
+                             (4 spacings long, or a nugget of 1000: a smooth surface, a detail finer than
+                             the sampling or buried in the noise), the run is the run with `false`, to the
+                             bit, and `Super_resolution_report::merge_similar_samples` says so (a smooth
+                             torus of 4,000 points at 0.01 to 0.5% noise: 9 to 5% more accurate than with
+                             the merge)}
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd

@@ -87,6 +87,9 @@ struct Super_resolution_report
   /// heavy noise) rather than by least squares
   bool robust_frames = true;
   bool registration = true;
+  /// whether the similar samples' merge ran: the named parameter `merge_similar_samples`, off on a scan
+  /// without a detail for it (see its reason in `parameter_reasons`)
+  bool merge_similar_samples = true;
   int number_of_threads = 1;
   // counts
   std::size_t number_of_input_points = 0;

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 #include <complex>
+#include <iterator>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -624,6 +625,19 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   return use_prior;
 }
 
+/// The kernel lengths, in input spacings, and the nuggets that choose_kernel() tries.
+constexpr double kernel_lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0};
+constexpr double kernel_nuggets[] = {1e-4, 1e-3, 1e-2, 1e-1, 1., 10., 100., 1000.};
+
+/// Whether choose_kernel() chose the smoothest kernel it can, in length or in nugget, for an input of
+/// average spacing `spacing`: the own samples ask for more smoothing than any kernel that follows a
+/// detail at the sampling's scale, a surface smooth over 4 spacings or a detail buried in the noise.
+inline bool is_smoothest_kernel(const Kernel_parameters& kp, double spacing)
+{
+  return kp.length >= kernel_lengths[std::size(kernel_lengths) - 1] * spacing * (1. - 1e-9) ||
+         kp.nugget >= kernel_nuggets[std::size(kernel_nuggets) - 1];
+}
+
 /// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget
 /// (1e-4 to 1000) whose leave-one-out error over the own samples of up to `probes` patches, within half
 /// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
@@ -634,8 +648,6 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
 /// shapes keep their kernels (doc/results.md, session 38).
 inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, double spacing, std::size_t probes)
 {
-  const double lengths[] = {0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0};
-  const double nuggets[] = {1e-4, 1e-3, 1e-2, 1e-1, 1., 10., 100., 1000.};
   double best = std::numeric_limits<double>::infinity();
   Kernel_parameters chosen;
   chosen.length = spacing;
@@ -654,8 +666,8 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
       probed.back().push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
     }
   }
-  for(double l : lengths)
-    for(double g : nuggets)
+  for(double l : kernel_lengths)
+    for(double g : kernel_nuggets)
     {
       double e = 0;
       std::size_t count = 0;

@@ -243,11 +243,30 @@ private:
     return true;
   }
 
-  /// The patch radius: 3 spacings, or wider for the merge.
+  /// Whether the merge runs, and the patch radius: 3 spacings, or wider for the merge.
   void choose_the_patch_radius()
   {
-    // stage 4b runs (and widens the default patches)
+    // stage 4b runs (and widens the default patches) where the scan has a detail for it
     merge = s.merge_similar_samples && s.kernel_heights && s.max_similar > 0;
+    if(merge)
+    {
+      const Kernel_parameters k = probe_kernel(3. * spacing);
+      merge = !is_smoothest_kernel(k, spacing);
+      report.merge_similar_samples = merge;
+      because("merge_similar_samples",
+              std::string(merge ? "on" : "off") + ": the kernel that leave-one-out chooses over the own samples of " +
+                  "the patches of a run without it (length " + significant(k.length) + ", nugget " +
+                  significant(k.nugget) + ") is " +
+                  (merge ? "not the smoothest, so the scan has a detail to recover"
+                         : "the smoothest (4 spacings long or a nugget of 1000): no detail at the sampling's "
+                           "scale for similar patches to add"));
+    }
+    else
+    {
+      report.merge_similar_samples = false;
+      because("merge_similar_samples",
+              s.merge_similar_samples ? "off: no kernel heights or no similar patches" : "given: off");
+    }
     if(s.patch_radius == 0)
     {
       s.patch_radius = 3. * spacing;
@@ -268,6 +287,77 @@ private:
       because("patch_radius", "given");
   }
 
+  /// The kernel that choose_kernel() chooses in a default run without the merge, whose patches have
+  /// radius `radius`: those patches built for the 150 it probes only (the same ones, with the grid side
+  /// and frames such a run takes), so that a scan the merge does not run on gets that run's output.
+  /// Against the merge on an untextured torus of 4,000 points (4 spacings here at 0.01 to 0.5% noise): 0.000111
+  /// -> 0.000101, 0.000804 -> 0.000729, 0.00415 -> 0.00393; a bumpy sphere at 0.5% (a nugget of 1000): 0.00464 ->
+  /// 0.00453; every other textured shape keeps the merge (doc/results.md, session 39).
+  Kernel_parameters probe_kernel(double radius)
+  {
+    double mean_count = 0, frame_residual = 0;
+    const Patch_parameters probe = patch_parameters(radius, default_lr_side(radius, mean_count), frame_residual);
+    const std::size_t stride = std::max<std::size_t>(1, n / 150);
+    const std::size_t count = (n + stride - 1) / stride;
+    Patch_set probed;
+    probed.lr_grid = probe.lr_grid();
+    probed.frames.assign(count, Local_frame());
+    probed.patch_valid.assign(count, 0);
+    std::vector<std::vector<Patch_point>> samples(count);
+    const Patch_builder builder{points, normals, index, probe};
+    std::vector<Patch_builder::Workspace> ws(threads);
+    std::vector<Height_field> fields(threads);
+    parallel_for(count, threads, progress, [&](std::size_t k, int t) {
+      if(!builder.build(k * stride, probed.frames[k], samples[k], fields[t], ws[t]))
+        samples[k].clear();
+      else
+        probed.patch_valid[k] = 1;
+    });
+    probed.sample_offset.assign(count + 1, 0);
+    for(std::size_t k = 0; k < count; ++k)
+    {
+      probed.sample_offset[k + 1] = probed.sample_offset[k] + samples[k].size();
+      probed.samples.insert(probed.samples.end(), samples[k].begin(), samples[k].end());
+    }
+    return choose_kernel(probed, radius, spacing, count);
+  }
+
+  /// The default side of the low-resolution grid for patches of radius `radius`: the square root of the
+  /// mean number of points within it (`mean_count`, paper section 7.1), within [3, 16].
+  int default_lr_side(double radius, double& mean_count) const
+  {
+    const std::size_t stride = std::max<std::size_t>(1, n / 2000);
+    std::vector<std::uint32_t> nb;
+    double sum = 0;
+    std::size_t cnt = 0;
+    for(std::size_t i = 0; i < n; i += stride, ++cnt)
+    {
+      index.radius_query(points[i], radius, nb);
+      sum += double(nb.size());
+    }
+    mean_count = sum / double(cnt);
+    return std::max(3, std::min(16, static_cast<int>(std::lround(std::sqrt(mean_count)))));
+  }
+
+  /// The patches' parameters for radius `radius` and grid side `lr_side`: the frames' fit radius, and L1
+  /// or least-squares frames from the median residual of least-squares ones (`frame_residual`).
+  Patch_parameters patch_parameters(double radius, int lr_side, double& frame_residual) const
+  {
+    Patch_parameters p;
+    p.radius = radius;
+    p.lr_side = lr_side;
+    p.robust = s.robust;
+    if(!s.base_frames)
+      p.frame_radius = radius;
+    else // three patch radii, at most the smaller radius of curvature of the frames fitted so
+      p.frame_radius = frame_fit_radius(
+          radius,
+          median_frames(points, normals, index, Patch_parameters::fit_radius_factor * radius).smaller_curvature);
+    frame_residual = median_frame_residual(points, normals, index, radius);
+    p.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);
+    return p;
+  }
+
   /// The low-resolution grid and the frames' fit, and the memory guard's first check.
   bool choose_the_grids()
   {
@@ -275,22 +365,13 @@ private:
     if(s.lr_side == 0)
     {
       // m_lr^2 = the mean number of points within the patch radius (paper section 7.1)
-      const std::size_t stride = std::max<std::size_t>(1, n / 2000);
-      std::vector<std::uint32_t> nb;
-      double sum = 0;
-      std::size_t cnt = 0;
-      for(std::size_t i = 0; i < n; i += stride, ++cnt)
-      {
-        index.radius_query(points[i], s.patch_radius, nb);
-        sum += double(nb.size());
-      }
-      s.lr_side = std::max(3, std::min(16, static_cast<int>(std::lround(std::sqrt(sum / double(cnt))))));
+      double mean_count = 0;
+      s.lr_side = default_lr_side(s.patch_radius, mean_count);
       if(s.sr_side > 0 && s.sr_side < s.lr_side)
         s.lr_side = s.sr_side;
       because("number_of_low_resolution_bins",
-              "the square root of the mean number of points within the patch radius (" +
-                  significant(sum / double(cnt)) + "), within [3, 16]" +
-                  (s.sr_side > 0 ? " and at most number_of_super_resolution_bins" : ""));
+              "the square root of the mean number of points within the patch radius (" + significant(mean_count) +
+                  "), within [3, 16]" + (s.sr_side > 0 ? " and at most number_of_super_resolution_bins" : ""));
     }
     else
       because("number_of_low_resolution_bins", "given");
@@ -312,19 +393,10 @@ private:
     }
     area = surface_area(points, index);
     check_memory(s.sr_side > 0 ? s.sr_side : s.lr_side, false);
-    pp.radius = s.patch_radius;
-    pp.lr_side = s.lr_side;
-    pp.robust = s.robust;
-    if(!s.base_frames)
-      pp.frame_radius = s.patch_radius;
-    else // three patch radii, at most the smaller radius of curvature of the frames fitted so
-      pp.frame_radius = frame_fit_radius(
-          s.patch_radius, median_frames(points, normals, index, Patch_parameters::fit_radius_factor * s.patch_radius)
-                              .smaller_curvature);
+    double frame_residual = 0;
+    pp = patch_parameters(s.patch_radius, s.lr_side, frame_residual);
     report.frame_radius = pp.fit_radius();
-    const double frame_residual = median_frame_residual(points, normals, index, s.patch_radius);
     report.median_frame_residual = frame_residual / spacing;
-    pp.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);
     report.robust_frames = pp.robust_frames;
     because("robust", s.robust ? std::string(pp.robust_frames ? "L1 frames: " : "least-squares frames: ") +
                                      "the median residual of least-squares quadrics is " +
