@@ -173,7 +173,8 @@ TEST(PeakMemory, MeasuresATouchedAllocation)
 TEST(PeakMemory, QsrEstimateBoundsItsPeak)
 {
   auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
-  const psr::Oriented_points input = shape->sample(12000, 3);
+  // 8,000 points (12,000 until session 39: 275 s of the CI, past its 300 s timeout on a busy machine)
+  const psr::Oriented_points input = shape->sample(8000, 3);
   // the default run (its merge's arrays, then the candidates at the natural density), and a larger output
   // without the merge (the candidates' elimination)
   for(std::size_t output : {std::size_t(0), std::size_t(48000)})
