@@ -731,44 +731,6 @@ TEST(Descriptor, SinusoidOverCylinderMatchesAnalyticResidue)
   EXPECT_LT(rms_err, 0.12 * rms_res) << "rms error " << rms_err << " of residue " << rms_res;
 }
 
-// A thin plate: the sinusoid z = A sin(2 pi x / lambda) on top, a flat face 1.5 spacings below it with
-// normals facing down. A patch of the top face takes its own face's points only, frame and samples: with the
-// other face's points as samples (until session 39), their heights of -1.5 spacings were half its samples.
-TEST(Descriptor, SamplesAreThoseOfThePatchsFace)
-{
-  const double A = 0.004, lambda = 0.08, spacing = 0.01, below = 1.5 * spacing;
-  Cloud c = height_field(
-      0.3, 3600, [=](double x, double) { return A * std::sin(2 * pi * x / lambda); }, 7);
-  const Cloud bottom = height_field(
-      0.3, 3600, [=](double, double) { return -below; }, 8);
-  for(std::size_t k = 0; k < bottom.p.size(); ++k)
-  {
-    c.p.push_back(bottom.p[k]);
-    c.n.push_back(-bottom.n[k]);
-  }
-  Point_index index(c.p);
-  Patch_parameters pp;
-  pp.radius = 3 * spacing;
-  pp.lr_side = 6;
-  pp.robust = false;
-  Patch_builder builder{c.p, c.n, index, pp};
-  Patch_builder::Workspace ws;
-  for(const Vec3& q : std::vector<Vec3>{Vec3(0, 0, 0.), Vec3(0.1, -0.05, 0.), Vec3(-0.12, 0.1, -below)})
-  {
-    const std::size_t i = nearest(c, q);
-    Local_frame frame;
-    std::vector<Patch_point> samples;
-    Height_field field;
-    ASSERT_TRUE(builder.build(i, frame, samples, field, ws));
-    ASSERT_GT(samples.size(), 20u);
-    for(const Patch_point& sp : samples)
-      ASSERT_LT(std::abs(sp.h), 0.5 * below) << "a sample of the other face, patch at " << q.transpose();
-    for(std::size_t b = 0; b < field.height.size(); ++b)
-      if(field.valid[b])
-        EXPECT_LT(std::abs(field.height[b]), 1.5 * A);
-  }
-}
-
 TEST(Descriptor, TheFrameIsTheSurfaceUnderTheDetail)
 {
   // a sinusoid of 4 spacings per period over the plane z = 0.1 x, patch radius 0.75 periods (the

@@ -133,15 +133,6 @@ struct Patch_builder
     {
       if((points[j] - points[i]).squaredNorm() > gather2)
         continue; // the samples are those of the patch, as before the larger fit
-      // A point whose normal faces away from the patch's is on another sheet (the other side of a thin
-      // part, a strand of a knot passing by), as in the frame's fit: taken as a sample, its height is
-      // garbage that the descriptor and the fine field fit. A textured knot of 4,000 points (at 0.01%
-      // noise, 3 spacings per period, without the merge) was 4 times less accurate than APSS with them
-      // (0.0113 against 0.00273), and is 0.00294 without; the textured elephant 0.0084 -> 0.00454 (APSS
-      // 0.00248); the generated shapes of the benchmark drop none at 0.01 and 0.1% noise (doc/results.md,
-      // session 39).
-      if(normals[j].dot(normals[i]) <= 0)
-        continue;
       double u, v, h;
       if(!to_patch_coordinates(frame, points[j], u, v, h))
         continue;
