@@ -226,6 +226,19 @@ inline bool frames_need_l1(double median_residual, double spacing)
   return median_residual > 0.3 * spacing;
 }
 
+/// Stores the samples of each patch, `samples[i]` for patch i, flat in `out` (its `sample_offset` and
+/// `samples`).
+inline void store_samples(const std::vector<std::vector<Patch_point>>& samples, Patch_set& out)
+{
+  const std::size_t n = samples.size();
+  out.sample_offset.assign(n + 1, 0);
+  for(std::size_t i = 0; i < n; ++i)
+    out.sample_offset[i + 1] = out.sample_offset[i] + samples[i].size();
+  out.samples.resize(out.sample_offset[n]);
+  for(std::size_t i = 0; i < n; ++i)
+    std::copy(samples[i].begin(), samples[i].end(), out.samples.begin() + out.sample_offset[i]);
+}
+
 /// Builds the patches of every point of a scan in parallel. Deterministic whatever the thread count.
 inline void build_patch_set(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, const Point_index& index,
                             const Patch_parameters& parameters, int threads, Progress& progress, Patch_set& out)
@@ -253,12 +266,7 @@ inline void build_patch_set(const std::vector<Vec3>& points, const std::vector<V
     std::copy(field.height.begin(), field.height.end(), out.heights.begin() + i * nb);
     std::copy(field.valid.begin(), field.valid.end(), out.bin_valid.begin() + i * nb);
   });
-  out.sample_offset.assign(n + 1, 0);
-  for(std::size_t i = 0; i < n; ++i)
-    out.sample_offset[i + 1] = out.sample_offset[i] + samples[i].size();
-  out.samples.resize(out.sample_offset[n]);
-  for(std::size_t i = 0; i < n; ++i)
-    std::copy(samples[i].begin(), samples[i].end(), out.samples.begin() + out.sample_offset[i]);
+  store_samples(samples, out);
 }
 
 } // namespace internal

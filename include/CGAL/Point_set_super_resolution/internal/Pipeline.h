@@ -306,19 +306,13 @@ private:
     std::vector<std::vector<Patch_point>> samples(count);
     const Patch_builder builder{points, normals, index, probe};
     std::vector<Patch_builder::Workspace> ws(threads);
-    std::vector<Height_field> fields(threads);
     parallel_for(count, threads, progress, [&](std::size_t k, int t) {
-      if(!builder.build(k * stride, probed.frames[k], samples[k], fields[t], ws[t]))
+      if(!builder.build(k * stride, probed.frames[k], samples[k], ws[t].field, ws[t]))
         samples[k].clear();
       else
         probed.patch_valid[k] = 1;
     });
-    probed.sample_offset.assign(count + 1, 0);
-    for(std::size_t k = 0; k < count; ++k)
-    {
-      probed.sample_offset[k + 1] = probed.sample_offset[k] + samples[k].size();
-      probed.samples.insert(probed.samples.end(), samples[k].begin(), samples[k].end());
-    }
+    store_samples(samples, probed);
     return choose_kernel(probed, radius, spacing, count);
   }
 
