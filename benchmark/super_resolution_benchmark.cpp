@@ -8,7 +8,8 @@
 //                              [--noise PERCENT] [--by-distance] [--unmerged-row] [--methods LIST]
 //                              [--no-merge]
 //
-// NAME is a generator of psr::shape_names() or mesh:FILE (any triangle mesh, see psr::make_mesh_shape);
+// NAME is a generator of psr::shape_names(), mesh:FILE (any triangle mesh, see psr::make_mesh_shape) or
+// smooth-mesh:FILE (the texture on the mesh's Loop subdivision surface rather than on its facets);
 // --mesh adds FILE to the table of every shape; with --shape, the --shapes table has that shape only.
 // --noise is the noise of the --shapes and --ablation tables, in percent of the diagonal (0.01).
 // --by-distance adds to each table the output's share and RMS error by distance to the nearest input

@@ -7,7 +7,8 @@
 //   generate_shape SHAPE OUTPUT.xyz [--points N] [--period P] [--amplitude A] [--noise F] [--seed S]
 //
 // SHAPE is a generator (sinusoid-plane, ...) or mesh:FILE for any triangle mesh (.off, .ply, .obj, .stl),
-// scaled to a diagonal of 2 and displaced by the texture when the amplitude is not 0.
+// scaled to a diagonal of 2 and displaced by the texture when the amplitude is not 0, or smooth-mesh:FILE,
+// the texture on the mesh's Loop subdivision surface rather than on its facets.
 
 #include "psr/evaluation.h"
 #include "psr/io.h"
@@ -27,7 +28,8 @@ int main(int argc, char** argv)
                  "  shapes:";
     for(const std::string& s : psr::shape_names())
       std::cerr << " " << s;
-    std::cerr << " mesh:FILE (a triangle mesh, .off/.ply/.obj/.stl)\n";
+    std::cerr << " mesh:FILE (a triangle mesh, .off/.ply/.obj/.stl) smooth-mesh:FILE (its Loop subdivision "
+                 "surface)\n";
     return 2;
   }
   try

@@ -327,3 +327,28 @@ TEST(Shapes, DisplacedMeshCarriesTheTextureAndItsDistance)
     }
   EXPECT_THROW(psr::make_shape("mesh:/nonexistent.off", 0., 0.), std::runtime_error);
 }
+
+// smooth-mesh:FILE carries the texture on the mesh's Loop subdivision surface: the displaced cube is a
+// rounded box without creases (neighbouring samples' normals differ by the texture's slope at most, 18
+// degrees here), where mesh:FILE keeps the cube's 90-degree edges; its samples are on its truth.
+TEST(Shapes, SmoothMeshHasNoCrease)
+{
+  const std::string path = write_cube("cube_smooth.off", false);
+  const double period = 0.2, amplitude = 0.01;
+  auto faceted = psr::make_shape("mesh:" + path, period, amplitude);
+  auto smooth = psr::make_shape("smooth-mesh:" + path, period, amplitude);
+  EXPECT_EQ(smooth->name(), "smooth mesh cube_smooth.off");
+  auto sharpest = [&](const psr::Shape& shape) {
+    const psr::Oriented_points pts = shape.sample(4000, 5);
+    double worst = 0;
+    for(std::size_t i = 0; i < pts.size(); ++i)
+      for(std::size_t j = i + 1; j < pts.size(); ++j)
+        if((pts[i].p - pts[j].p).norm() < period / 8)
+          worst = std::max(worst, std::acos(std::min(1., pts[i].n.dot(pts[j].n))) * 180 / 3.14159265358979323846);
+    return worst;
+  };
+  EXPECT_GT(sharpest(*faceted), 60.);
+  EXPECT_LT(sharpest(*smooth), 40.);
+  for(const psr::Oriented_point& p : smooth->sample(500, 6))
+    ASSERT_LT(smooth->distance(p.p), 1e-9);
+}

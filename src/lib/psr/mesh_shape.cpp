@@ -16,6 +16,10 @@
 #endif
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/polygon_mesh_to_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
+#include <CGAL/Subdivision_method_3/subdivision_methods_3.h>
+#include <CGAL/Surface_mesh.h>
 
 #include <algorithm>
 #include <array>
@@ -72,6 +76,33 @@ void subdivide(std::vector<Vec3>& v, std::vector<Triangle>& t)
     out.push_back({ab, bc, ca});
   }
   t.swap(out);
+}
+
+/// `steps` Loop subdivisions (CGAL::Subdivision_method_3::Loop_subdivision()): the facets of a coarse mesh
+/// become its smooth limit surface. Throws std::runtime_error where the triangles are not a manifold mesh.
+void loop_subdivide(std::vector<Vec3>& v, std::vector<Triangle>& t, int steps, const std::string& name)
+{
+  typedef CGAL::Surface_mesh<K::Point_3> Mesh;
+  std::vector<K::Point_3> points;
+  for(const Vec3& p : v)
+    points.push_back(to_point(p));
+  std::vector<std::vector<std::size_t>> soup;
+  for(const Triangle& f : t)
+    soup.push_back({f[0], f[1], f[2]});
+  if(!CGAL::Polygon_mesh_processing::is_polygon_soup_a_polygon_mesh(soup))
+    throw std::runtime_error("mesh '" + name + "' is not a manifold mesh: it has no Loop subdivision surface");
+  Mesh mesh;
+  CGAL::Polygon_mesh_processing::polygon_soup_to_polygon_mesh(points, soup, mesh);
+  CGAL::Subdivision_method_3::Loop_subdivision(mesh, CGAL::parameters::number_of_iterations(steps));
+  points.clear();
+  soup.clear();
+  CGAL::Polygon_mesh_processing::polygon_mesh_to_polygon_soup(mesh, points, soup);
+  v.clear();
+  for(const K::Point_3& p : points)
+    v.emplace_back(p.x(), p.y(), p.z());
+  t.clear();
+  for(const auto& f : soup)
+    t.push_back({f[0], f[1], f[2]});
 }
 
 class Mesh_shape : public Shape
@@ -143,7 +174,7 @@ private:
 
 std::unique_ptr<Shape> make_mesh_shape(const std::vector<Vec3>& vertices,
                                        const std::vector<std::vector<std::size_t>>& polygons, double period,
-                                       double amplitude, const std::string& name)
+                                       double amplitude, const std::string& name, bool smooth)
 {
   // a consistent orientation (CGAL duplicates vertices where the soup is not orientable)
   std::vector<K::Point_3> points;
@@ -204,6 +235,17 @@ std::unique_ptr<Shape> make_mesh_shape(const std::vector<Vec3>& vertices,
           e = std::max(e, (v[f[k]] - v[f[(k + 1) % 3]]).norm());
       return e;
     };
+    if(smooth) // Loop subdivisions down to edges of period / 8 (each one halves them)
+    {
+      const double ratio = longest_edge() / (period / 8.);
+      const int steps = ratio > 1 ? int(std::ceil(std::log2(ratio))) : 0;
+      if(double(t.size()) * std::pow(4., steps) > 4000000. * 4)
+        throw std::runtime_error("mesh '" + name +
+                                 "': the displacement period is too small for this mesh (over 16 "
+                                 "million triangles)");
+      if(steps > 0)
+        loop_subdivide(v, t, steps, name);
+    }
     while(longest_edge() > period / 8.)
     {
       if(t.size() > 4000000)
@@ -234,7 +276,7 @@ std::unique_ptr<Shape> make_mesh_shape(const std::vector<Vec3>& vertices,
   return shape;
 }
 
-std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, double amplitude)
+std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, double amplitude, bool smooth)
 {
   std::vector<K::Point_3> points;
   std::vector<std::vector<std::size_t>> polygons;
@@ -260,7 +302,9 @@ std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, d
     v.emplace_back(p.x(), p.y(), p.z());
   const std::size_t slash = path.find_last_of('/');
   return make_mesh_shape(v, polygons, period, amplitude,
-                         "mesh " + (slash == std::string::npos ? path : path.substr(slash + 1)));
+                         std::string(smooth ? "smooth mesh " : "mesh ") +
+                             (slash == std::string::npos ? path : path.substr(slash + 1)),
+                         smooth);
 }
 
 } // namespace psr

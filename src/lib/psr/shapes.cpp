@@ -316,6 +316,8 @@ std::unique_ptr<Shape> make_shape(const std::string& name, double period, double
     return make_smooth_torus(0.6, 0.25);
   if(name.compare(0, 5, "mesh:") == 0)
     return make_mesh_shape(name.substr(5), period, amplitude);
+  if(name.compare(0, 12, "smooth-mesh:") == 0)
+    return make_mesh_shape(name.substr(12), period, amplitude, true);
   throw std::invalid_argument("unknown shape '" + name + "'");
 }
 

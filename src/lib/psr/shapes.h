@@ -92,16 +92,21 @@ std::unique_ptr<Shape> make_smooth_torus(double R, double a);
 /// midpoint subdivision down to edges of period / 8. The displaced mesh is the truth: samples uniform by
 /// area with the normals of their triangles, exact distance by an AABB tree. Triangles are oriented
 /// consistently (CGAL::Polygon_mesh_processing::orient_polygon_soup) and outwards when the mesh is
-/// closed. Throws std::runtime_error for a file without triangles.
-std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, double amplitude);
+/// closed. Throws std::runtime_error for a file without triangles. With `smooth` (and an amplitude), the
+/// displacement is carried by the mesh's Loop subdivision surface (CGAL::Subdivision_method_3::Loop_subdivision()
+/// down to edges of period / 8) instead of its flat facets: a coarse mesh is then the smooth object it samples,
+/// not a polyhedron whose creases are at the sampling's scale (CGAL's 162-vertex sphere.off at 4,000 points:
+/// QSR 0.00092 on its facets, 0.00038 on its Loop surface); throws std::runtime_error for a mesh that is not
+/// manifold.
+std::unique_ptr<Shape> make_mesh_shape(const std::string& path, double period, double amplitude, bool smooth = false);
 /// The same from triangles in memory (indices into `vertices`).
 std::unique_ptr<Shape> make_mesh_shape(const std::vector<Vec3>& vertices,
                                        const std::vector<std::vector<std::size_t>>& polygons, double period,
-                                       double amplitude, const std::string& name);
+                                       double amplitude, const std::string& name, bool smooth = false);
 
 /// Every generator by name: sinusoid-plane, sinusoid-cylinder, bumpy-sphere, knurled-torus, smooth-torus,
-/// and "mesh:FILE" for make_mesh_shape(FILE, ...). Sizes are set so that each shape has a diagonal of
-/// about 2 and its texture a period of `period`.
+/// "mesh:FILE" for make_mesh_shape(FILE, ...) and "smooth-mesh:FILE" for make_mesh_shape(FILE, ..., true).
+/// Sizes are set so that each shape has a diagonal of about 2 and its texture a period of `period`.
 std::unique_ptr<Shape> make_shape(const std::string& name, double period, double amplitude);
 std::vector<std::string> shape_names();
 
