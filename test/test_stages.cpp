@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -287,6 +288,72 @@ TEST(LocalFrame, FitSpansAtMostTheSmallerRadiusOfCurvature)
   EXPECT_EQ(frame_fit_radius(patch_radius, straight.smaller_curvature), wide);
   // no curvature, or none measured: three patch radii
   EXPECT_EQ(frame_fit_radius(patch_radius, 0.), wide);
+}
+
+/// A cylinder of radius `a` along z over [0, length], its radius rippled by A sin(2 pi z / period), with
+/// radial normals and Gaussian noise of `noise` along them.
+Cloud rippled_tube(double a, double length, std::size_t count, double A, double period, double noise, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0, 1);
+  std::normal_distribution<double> G(0, 1);
+  Cloud c;
+  for(std::size_t i = 0; i < count; ++i)
+  {
+    const double t = 2 * pi * U(rng), z = length * U(rng);
+    const Vec3 radial(std::cos(t), std::sin(t), 0.);
+    const double r = a + (period > 0 ? A * std::sin(2 * pi * z / period) : 0.) + noise * G(rng);
+    c.p.push_back(r * radial + Vec3(0, 0, z));
+    c.n.push_back(radial);
+  }
+  return c;
+}
+
+// The frames' fit is halved where the quadrics over it do not model the surface (modelled_fit_radius()):
+// a textured tube of 3.5 spacings' radius, which frames over 9 spacings wrap around, gets 4.5; a tube of
+// 20 spacings keeps 9; noise added to both changes neither decision.
+TEST(LocalFrame, FitIsHalvedWhereTheQuadricDoesNotModelTheSurface)
+{
+  const double spacing = 0.01, wide = 9 * spacing, A = spacing / 3, period = 3 * spacing;
+  for(double noise : {0., 0.5 * spacing})
+  {
+    const Cloud thin = rippled_tube(3.5 * spacing, 1., 2200, A, period, noise, 11);
+    const Cloud thick = rippled_tube(20 * spacing, 0.5, 6300, A, period, noise, 12);
+    const Point_index thin_index(thin.p), thick_index(thick.p);
+    const double thin_wide = median_frames(thin.p, thin.n, thin_index, wide).residual;
+    const double thin_narrow = median_frames(thin.p, thin.n, thin_index, 0.5 * wide).residual;
+    const double thick_wide = median_frames(thick.p, thick.n, thick_index, wide).residual;
+    const double thick_narrow = median_frames(thick.p, thick.n, thick_index, 0.5 * wide).residual;
+    EXPECT_EQ(modelled_fit_radius(wide, thin_wide, thin_narrow, spacing), 0.5 * wide)
+        << "noise " << noise << ": residuals " << thin_wide << " over 9 spacings, " << thin_narrow << " over 4.5";
+    EXPECT_EQ(modelled_fit_radius(wide, thick_wide, thick_narrow, spacing), wide)
+        << "noise " << noise << ": residuals " << thick_wide << " over 9 spacings, " << thick_narrow << " over 4.5";
+  }
+  // the rule itself: more than a spacing of residual beyond the narrow fit's, noise adding to both
+  EXPECT_EQ(modelled_fit_radius(wide, 1.2 * spacing, 0.5 * spacing, spacing), 0.5 * wide);
+  EXPECT_EQ(modelled_fit_radius(wide, 0.4 * spacing, 0.2 * spacing, spacing), wide);
+  EXPECT_EQ(modelled_fit_radius(wide, std::hypot(0.4, 3.) * spacing, std::hypot(0.2, 3.) * spacing, spacing), wide);
+  EXPECT_EQ(modelled_fit_radius(wide, 0.2 * spacing, 0.4 * spacing, spacing), wide);
+}
+
+// The curvature that bounds the merge's patches (surface_curvature()): over 9 spacings a strand of 3.5
+// spacings' radius looks flatter than it is, over 4 it does not, and the merge's patches stay at 3 spacings
+// on it; on a sphere both scales agree.
+TEST(LocalFrame, SurfaceCurvatureSeesAThinStrand)
+{
+  const double spacing = 0.01, a = 3.5 * spacing;
+  const Cloud thin = rippled_tube(a, 1., 2200, spacing / 3, 3 * spacing, 0., 13);
+  const Point_index index(thin.p);
+  EXPECT_LT(median_frames(thin.p, thin.n, index, 9 * spacing).curvature, 0.7 / a); // the wide fit's failure
+  const double k = surface_curvature(thin.p, thin.n, index, 9 * spacing, spacing);
+  EXPECT_GT(k, 0.7 / a);
+  EXPECT_LT(k, 1.3 / a);
+  EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, k), 3 * spacing);
+  const Cloud ball = sphere(0.6, 8000, 7); // spacing about 0.024
+  const Point_index ball_index(ball.p);
+  const double round = surface_curvature(ball.p, ball.n, ball_index, 9 * 0.024, 0.024);
+  EXPECT_GT(round, 0.9 / 0.6);
+  EXPECT_LT(round, 1.2 / 0.6);
 }
 
 TEST(LocalFrame, RefusesTooFewOrCollinearPoints)
@@ -729,6 +796,71 @@ TEST(Descriptor, SinusoidOverCylinderMatchesAnalyticResidue)
   const double rms_err = std::sqrt(err2 / count), rms_res = std::sqrt(amp2 / count);
   EXPECT_GT(rms_res, 0.2 * A); // the residue is the texture, not zero
   EXPECT_LT(rms_err, 0.12 * rms_res) << "rms error " << rms_err << " of residue " << rms_res;
+}
+
+// A thin plate: the sinusoid z = A sin(2 pi x / lambda) on top, a flat face 1.5 spacings below it with
+// normals facing down. A patch of the top face takes its own face's points only, frame and samples: with the
+// other face's points as samples (until session 40), their heights of -1.5 spacings were half its samples.
+// Where its own face covers under half of its bins, a patch keeps them, as before, rather than be refused.
+TEST(Descriptor, SamplesAreThoseOfThePatchsFace)
+{
+  const double A = 0.004, lambda = 0.08, spacing = 0.01, below = 1.5 * spacing;
+  Cloud c = height_field(
+      0.3, 3600, [=](double x, double) { return A * std::sin(2 * pi * x / lambda); }, 7);
+  const Cloud bottom = height_field(
+      0.3, 3600, [=](double, double) { return -below; }, 8);
+  for(std::size_t k = 0; k < bottom.p.size(); ++k)
+  {
+    c.p.push_back(bottom.p[k]);
+    c.n.push_back(-bottom.n[k]);
+  }
+  Point_index index(c.p);
+  Patch_parameters pp;
+  pp.radius = 3 * spacing;
+  pp.lr_side = 6;
+  pp.robust = false;
+  Patch_builder builder{c.p, c.n, index, pp};
+  Patch_builder::Workspace ws;
+  for(const Vec3& q : std::vector<Vec3>{Vec3(0, 0, 0.), Vec3(0.1, -0.05, 0.), Vec3(-0.12, 0.1, -below)})
+  {
+    const std::size_t i = nearest(c, q);
+    Local_frame frame;
+    std::vector<Patch_point> samples;
+    Height_field field;
+    ASSERT_TRUE(builder.build(i, frame, samples, field, ws));
+    ASSERT_GT(samples.size(), 20u);
+    for(const Patch_point& sp : samples)
+      ASSERT_LT(std::abs(sp.h), 0.5 * below) << "a sample of the other face, patch at " << q.transpose();
+    for(std::size_t b = 0; b < field.height.size(); ++b)
+      if(field.valid[b])
+        EXPECT_LT(std::abs(field.height[b]), 1.5 * A);
+  }
+  // the top face sampled 12 times more sparsely: its own points cover under half of a patch's bins, and the
+  // patch keeps the other face's rather than be refused
+  Cloud sparse = height_field(
+      0.3, 300, [=](double x, double) { return A * std::sin(2 * pi * x / lambda); }, 9);
+  for(std::size_t k = 0; k < bottom.p.size(); ++k)
+  {
+    sparse.p.push_back(bottom.p[k]);
+    sparse.n.push_back(-bottom.n[k]);
+  }
+  Point_index sparse_index(sparse.p);
+  Patch_builder coarse{sparse.p, sparse.n, sparse_index, pp};
+  std::size_t valid = 0, with_other_face = 0;
+  for(std::size_t i = 0; i < 300; ++i)
+  {
+    if(sparse.p[i].cwiseAbs().maxCoeff() > 0.2)
+      continue;
+    Local_frame frame;
+    std::vector<Patch_point> samples;
+    Height_field field;
+    if(!coarse.build(i, frame, samples, field, ws))
+      continue;
+    ++valid;
+    with_other_face +=
+        std::any_of(samples.begin(), samples.end(), [&](const Patch_point& sp) { return sp.h < -0.5 * below; });
+  }
+  EXPECT_GT(with_other_face, 0u) << valid << " valid patches";
 }
 
 TEST(Descriptor, TheFrameIsTheSurfaceUnderTheDetail)

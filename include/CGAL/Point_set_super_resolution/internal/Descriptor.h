@@ -126,9 +126,36 @@ struct Patch_builder
       return false;
     if(!parameters.quadric)
       frame.k1 = frame.k2 = 0;
+    // A point whose normal faces away from the patch's is on another sheet (the other side of a thin part,
+    // a strand of a knot passing by), as in the frame's fit: its height is garbage that the descriptor and
+    // the fine field would fit. A textured knot of 4,000 points (0.01% noise, 3 spacings per period, without
+    // the merge) was 4 times less accurate than APSS with them (0.0113 against 0.00273). Where the patch is
+    // wider than the object (a coarse scan of a small sphere) dropping them leaves under half of its bins:
+    // they are then kept, as they were before (doc/results.md, session 40).
+    std::size_t dropped = gather_samples(i, frame, samples, ws, true);
+    const Grid_geometry grid = parameters.lr_grid();
+    estimate_height_field(ws.weighted, grid, parameters.lr_sigma(), parameters.lr_support(), parameters.robust, field,
+                          ws.hf, parameters.estimator_order);
+    if(dropped > 0 && 2 * field.number_of_valid_bins() < grid.size())
+    {
+      gather_samples(i, frame, samples, ws, false);
+      estimate_height_field(ws.weighted, grid, parameters.lr_sigma(), parameters.lr_support(), parameters.robust, field,
+                            ws.hf, parameters.estimator_order);
+    }
+    return 2 * field.number_of_valid_bins() >= grid.size();
+  }
+
+  /// The samples of the patch at point `i` in `frame`'s coordinates, into `samples` and `ws.weighted`;
+  /// with `same_side`, only the points whose normal is on the side of `i`'s. Returns how many points of the
+  /// patch were left out for their side.
+  std::size_t gather_samples(std::size_t i, const Local_frame& frame, std::vector<Patch_point>& samples, Workspace& ws,
+                             bool same_side) const
+  {
+    samples.clear();
+    ws.weighted.clear();
     const double extent = parameters.sample_extent();
     const double gather2 = parameters.gather_radius() * parameters.gather_radius();
-    ws.weighted.clear();
+    std::size_t dropped = 0;
     for(std::uint32_t j : ws.neighbors)
     {
       if((points[j] - points[i]).squaredNorm() > gather2)
@@ -138,13 +165,15 @@ struct Patch_builder
         continue;
       if(std::abs(u) > extent || std::abs(v) > extent)
         continue;
+      if(same_side && normals[j].dot(normals[i]) <= 0)
+      {
+        ++dropped;
+        continue;
+      }
       samples.push_back(Patch_point{float(u), float(v), float(h)});
       ws.weighted.push_back(Weighted_sample{float(u), float(v), float(h), 1.f});
     }
-    const Grid_geometry grid = parameters.lr_grid();
-    estimate_height_field(ws.weighted, grid, parameters.lr_sigma(), parameters.lr_support(), parameters.robust, field,
-                          ws.hf, parameters.estimator_order);
-    return 2 * field.number_of_valid_bins() >= grid.size();
+    return dropped;
   }
 };
 
@@ -205,6 +234,34 @@ inline double frame_fit_radius(double patch_radius, double smaller_curvature)
 {
   const double wide = Patch_parameters::fit_radius_factor * patch_radius;
   return smaller_curvature > 0 ? std::min(wide, 1. / smaller_curvature) : wide;
+}
+
+/// The surface's curvature for the merge's patch radius (merge_patch_radius()): the median of the larger
+/// curvature of the frames fitted over `wide` (three patch radii, where a texture averages out:
+/// median_frames()), or over 4 spacings where that is larger. A strand or a limb narrower than `wide` looks
+/// flatter to it than it is (CGAL's textured knot of 4,000 points, a tube of about 3.5 spacings: a radius of
+/// curvature of 12.5 spacings over 9, 3 over 4), and the merge's 6-spacing patches wrapped around it: 0.0073
+/// instead of 0.0029 (doc/results.md, session 40).
+inline double surface_curvature(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                const Point_index& index, double wide, double spacing)
+{
+  return std::max(median_frames(points, normals, index, wide).curvature,
+                  median_frames(points, normals, index, 4. * spacing).curvature);
+}
+
+/// The radius of the frames' fit: `wide` (frame_fit_radius()), or half of it where least-squares quadrics over
+/// `wide` leave more than a spacing of residual beyond what those over half of it leave (`wide_residual` and
+/// `narrow_residual`, the medians of median_frames()): the surface is then narrower than the fit (a strand of
+/// a knot, an elephant's leg, a thin sheet at the sampling's scale) and the wide quadric models none of it.
+/// The excess is noise-free, as the noise adds to both residuals. Over 9 spacings against 4.5, on 4,000
+/// points at 0.01% noise: CGAL's textured knot 2.4 spacings against 0.2, its elephant 1.9 against 0.5, where
+/// the frames over 4.5 spacings make it 0.0030 -> 0.0024 (APSS 0.0026) and 0.0048 -> 0.0035 (APSS 0.0024);
+/// under 0.35 on the benchmark's generated shapes (a knurled torus whose tube is 6.5 spacings wide: 0.36
+/// against 0.19), whose outputs this leaves unchanged (doc/results.md, session 40).
+inline double modelled_fit_radius(double wide, double wide_residual, double narrow_residual, double spacing)
+{
+  const double excess2 = wide_residual * wide_residual - narrow_residual * narrow_residual;
+  return excess2 > spacing * spacing ? 0.5 * wide : wide;
 }
 
 inline double median_frame_residual(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,

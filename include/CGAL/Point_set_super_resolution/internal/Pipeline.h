@@ -272,8 +272,7 @@ private:
       s.patch_radius = 3. * spacing;
       if(merge)
       {
-        // the curvature of the frames a default run fits, over three patch radii
-        const double curvature = median_frames(points, normals, index, 3. * s.patch_radius).curvature;
+        const double curvature = surface_curvature(points, normals, index, 3. * s.patch_radius, spacing);
         s.patch_radius = merge_patch_radius(spacing, curvature);
         because("patch_radius", "for the merge, 6 average spacings (" + significant(spacing) +
                                     ") but at most half the frames' median radius of curvature (" +
@@ -343,10 +342,16 @@ private:
     p.robust = s.robust;
     if(!s.base_frames)
       p.frame_radius = radius;
-    else // three patch radii, at most the smaller radius of curvature of the frames fitted so
-      p.frame_radius = frame_fit_radius(
+    else
+    {
+      // three patch radii, at most the smaller radius of curvature of the frames fitted so, and half that
+      // where the quadrics over it do not model the surface
+      const double wide = frame_fit_radius(
           radius,
           median_frames(points, normals, index, Patch_parameters::fit_radius_factor * radius).smaller_curvature);
+      p.frame_radius = modelled_fit_radius(wide, median_frames(points, normals, index, wide).residual,
+                                           median_frames(points, normals, index, 0.5 * wide).residual, spacing);
+    }
     frame_residual = median_frame_residual(points, normals, index, radius);
     p.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);
     return p;
