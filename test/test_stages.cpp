@@ -345,13 +345,15 @@ TEST(LocalFrame, SurfaceCurvatureSeesAThinStrand)
   const Cloud thin = rippled_tube(a, 1., 2200, spacing / 3, 3 * spacing, 0., 13);
   const Point_index index(thin.p);
   EXPECT_LT(median_frames(thin.p, thin.n, index, 9 * spacing).curvature, 0.7 / a); // the wide fit's failure
-  const double k = surface_curvature(thin.p, thin.n, index, 9 * spacing, spacing);
+  const double k = surface_curvature(median_frames(thin.p, thin.n, index, 9 * spacing),
+                                     median_frames(thin.p, thin.n, index, 4 * spacing));
   EXPECT_GT(k, 0.7 / a);
   EXPECT_LT(k, 1.3 / a);
   EXPECT_DOUBLE_EQ(merge_patch_radius(spacing, k), 3 * spacing);
   const Cloud ball = sphere(0.6, 8000, 7); // spacing about 0.024
   const Point_index ball_index(ball.p);
-  const double round = surface_curvature(ball.p, ball.n, ball_index, 9 * 0.024, 0.024);
+  const double round = surface_curvature(median_frames(ball.p, ball.n, ball_index, 9 * 0.024),
+                                         median_frames(ball.p, ball.n, ball_index, 4 * 0.024));
   EXPECT_GT(round, 0.9 / 0.6);
   EXPECT_LT(round, 1.2 / 0.6);
 }

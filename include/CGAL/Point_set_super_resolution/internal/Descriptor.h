@@ -237,16 +237,14 @@ inline double frame_fit_radius(double patch_radius, double smaller_curvature)
 }
 
 /// The surface's curvature for the merge's patch radius (merge_patch_radius()): the median of the larger
-/// curvature of the frames fitted over `wide` (three patch radii, where a texture averages out:
-/// median_frames()), or over 4 spacings where that is larger. A strand or a limb narrower than `wide` looks
+/// curvature of the frames fitted over three patch radii (`wide`, where a texture averages out:
+/// median_frames()), or over 4 spacings (`narrow`) where that is larger. A strand or a limb narrower than `wide` looks
 /// flatter to it than it is (CGAL's textured knot of 4,000 points, a tube of about 3.5 spacings: a radius of
 /// curvature of 12.5 spacings over 9, 3 over 4), and the merge's 6-spacing patches wrapped around it: 0.0073
 /// instead of 0.0029 (doc/results.md, session 40).
-inline double surface_curvature(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
-                                const Point_index& index, double wide, double spacing)
+inline double surface_curvature(const Frame_medians& wide, const Frame_medians& narrow)
 {
-  return std::max(median_frames(points, normals, index, wide).curvature,
-                  median_frames(points, normals, index, 4. * spacing).curvature);
+  return std::max(wide.curvature, narrow.curvature);
 }
 
 /// The radius of the frames' fit: `wide` (frame_fit_radius()), or half of it where least-squares quadrics over

@@ -272,7 +272,7 @@ private:
       s.patch_radius = 3. * spacing;
       if(merge)
       {
-        const double curvature = surface_curvature(points, normals, index, 3. * s.patch_radius, spacing);
+        const double curvature = surface_curvature(frames_over(3. * s.patch_radius), frames_over(4. * spacing));
         s.patch_radius = merge_patch_radius(spacing, curvature);
         because("patch_radius", "for the merge, 6 average spacings (" + significant(spacing) +
                                     ") but at most half the frames' median radius of curvature (" +
@@ -332,6 +332,17 @@ private:
     return std::max(3, std::min(16, static_cast<int>(std::lround(std::sqrt(mean_count)))));
   }
 
+  /// median_frames() over `radius`, computed once per radius: the choices of the patch radius and of the
+  /// frames' fit ask for the same radii (9 spacings three times in a run with the merge).
+  const Frame_medians& frames_over(double radius) const
+  {
+    for(const auto& known : frame_medians)
+      if(known.first == radius)
+        return known.second;
+    frame_medians.emplace_back(radius, median_frames(points, normals, index, radius));
+    return frame_medians.back().second;
+  }
+
   /// The patches' parameters for radius `radius` and grid side `lr_side`: the frames' fit radius, and L1
   /// or least-squares frames from the median residual of least-squares ones (`frame_residual`).
   Patch_parameters patch_parameters(double radius, int lr_side, double& frame_residual) const
@@ -346,13 +357,11 @@ private:
     {
       // three patch radii, at most the smaller radius of curvature of the frames fitted so, and half that
       // where the quadrics over it do not model the surface
-      const double wide = frame_fit_radius(
-          radius,
-          median_frames(points, normals, index, Patch_parameters::fit_radius_factor * radius).smaller_curvature);
-      p.frame_radius = modelled_fit_radius(wide, median_frames(points, normals, index, wide).residual,
-                                           median_frames(points, normals, index, 0.5 * wide).residual, spacing);
+      const double wide =
+          frame_fit_radius(radius, frames_over(Patch_parameters::fit_radius_factor * radius).smaller_curvature);
+      p.frame_radius = modelled_fit_radius(wide, frames_over(wide).residual, frames_over(0.5 * wide).residual, spacing);
     }
-    frame_residual = median_frame_residual(points, normals, index, radius);
+    frame_residual = frames_over(radius).residual;
     p.robust_frames = s.robust && frames_need_l1(frame_residual, spacing);
     return p;
   }
@@ -783,9 +792,10 @@ private:
   const std::size_t n;
   const int threads;
   CGAL::Real_timer timer;
-  Point_index index;                       ///< of the points
-  bool merge = false;                      ///< whether stage 4b runs
-  double spacing = 0;                      ///< the average spacing of the points
+  Point_index index;                                                   ///< of the points
+  mutable std::vector<std::pair<double, Frame_medians>> frame_medians; ///< frames_over()'s, by radius
+  bool merge = false;                                                  ///< whether stage 4b runs
+  double spacing = 0;                                                  ///< the average spacing of the points
   double samples_per_patch = 0;            ///< gathered per patch, on average (for the memory guard)
   double area = 0;                         ///< of the surface
   Patch_parameters pp;                     ///< of the patches' frames and descriptors
