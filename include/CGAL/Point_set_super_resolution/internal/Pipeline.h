@@ -26,6 +26,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <limits>
 #include <new>
@@ -333,7 +334,8 @@ private:
   }
 
   /// median_frames() over `radius`, computed once per radius: the choices of the patch radius and of the
-  /// frames' fit ask for the same radii (9 spacings three times in a run with the merge).
+  /// frames' fit ask for the same radii (9 spacings three times in a run with the merge). The cache is a
+  /// deque, whose elements stay where they are when another is added: callers hold two of the references at once.
   const Frame_medians& frames_over(double radius) const
   {
     for(const auto& known : frame_medians)
@@ -792,10 +794,10 @@ private:
   const std::size_t n;
   const int threads;
   CGAL::Real_timer timer;
-  Point_index index;                                                   ///< of the points
-  mutable std::vector<std::pair<double, Frame_medians>> frame_medians; ///< frames_over()'s, by radius
-  bool merge = false;                                                  ///< whether stage 4b runs
-  double spacing = 0;                                                  ///< the average spacing of the points
+  Point_index index;                                                  ///< of the points
+  mutable std::deque<std::pair<double, Frame_medians>> frame_medians; ///< frames_over()'s, by radius
+  bool merge = false;                                                 ///< whether stage 4b runs
+  double spacing = 0;                                                 ///< the average spacing of the points
   double samples_per_patch = 0;            ///< gathered per patch, on average (for the memory guard)
   double area = 0;                         ///< of the surface
   Patch_parameters pp;                     ///< of the patches' frames and descriptors
