@@ -465,6 +465,59 @@ TEST(Interface, MergeIsOffWhereTheScanHasNoDetail)
                   .merge_similar_samples);
 }
 
+// The merge is refused where the similar patches are look-alikes, not copies: on an ellipsoid the bumps
+// of bumpy_sphere()'s texture (a function of the position) differ from patch to patch with the surface's
+// orientation and curvature, as they do on CGAL's blobby.off (doc/results.md, session 41). The merge's
+// first pass makes the own samples' leave-one-out error larger, and the run is the one without the merge,
+// byte for byte, with the reason in the report and the progress still monotone.
+TEST(Interface, MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes)
+{
+  // a blob (a sphere whose radius varies over it) with bumpy_sphere()'s texture of its position (the
+  // texture's amplitude 0.4 spacings; at 0.3 the merge is kept)
+  const double A = 0.04, B = 0.45; // own samples' leave-one-out error 1.19 times larger with the merge
+  auto surface = [&](double theta, double phi) {
+    const K::Vector_3 d(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    const double base = 1. + B * d.x() * d.y() + 0.8 * B * std::cos(3 * d.z()) + 0.5 * B * d.x() * d.z();
+    const K::Vector_3 p = base * d;
+    const double r = base + A * std::cos(20 * p.x()) * std::cos(20 * p.y()) * std::cos(20 * p.z());
+    return r * d;
+  };
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> U(-1., 1.), P(0., 2 * pi);
+  std::vector<PN> in;
+  for(int i = 0; i < 1500; ++i)
+  {
+    const double theta = std::acos(U(rng)), phi = P(rng), h = 1e-6;
+    const K::Vector_3 x = surface(theta, phi);
+    const K::Vector_3 du = surface(theta + h, phi) - surface(theta - h, phi);
+    const K::Vector_3 dv = surface(theta, phi + h) - surface(theta, phi - h);
+    K::Vector_3 normal = CGAL::cross_product(du, dv);
+    if(normal * x < 0)
+      normal = -normal;
+    in.emplace_back(CGAL::ORIGIN + x, normal / std::sqrt(normal.squared_length()));
+  }
+  PSR::Super_resolution_report r, off;
+  std::vector<double> seen;
+  const auto a = run(
+      in, PSR::parameters::report(&r).point_map(pm).normal_map(nm).callback(std::function<bool(double)>([&](double f) {
+        seen.push_back(f);
+        return true;
+      })));
+  const auto b = run(in, PSR::parameters::merge_similar_samples(false).report(&off).point_map(pm).normal_map(nm));
+  std::map<std::string, std::string> why(r.parameter_reasons.begin(), r.parameter_reasons.end());
+  std::printf("%s\n", why["merge_similar_samples"].c_str());
+  EXPECT_FALSE(r.merge_similar_samples);
+  EXPECT_EQ(r.number_of_patches_with_merged_samples, 0u);
+  EXPECT_NE(why["merge_similar_samples"].find("look-alikes"), std::string::npos) << why["merge_similar_samples"];
+  EXPECT_EQ(why["patch_radius"].rfind("3 average spacings", 0), 0u) << why["patch_radius"];
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+  ASSERT_FALSE(seen.empty());
+  for(std::size_t i = 1; i < seen.size(); ++i)
+    EXPECT_GE(seen[i], seen[i - 1] - 1e-12);
+  EXPECT_DOUBLE_EQ(seen.back(), 1.);
+}
+
 TEST(Interface, InputIsNotModified)
 {
   const auto in = bumpy_sphere(1000, 9);

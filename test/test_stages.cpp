@@ -1991,7 +1991,9 @@ struct Merge_errors
   double alone = 0, merged = 0;
 };
 
-Merge_errors merge_errors(const Sinusoid_scan& s)
+/// `refusal`: whether the merge may be refused (merge_similar_samples()), where the patches alone leave
+/// their similar patches nothing to add
+Merge_errors merge_errors(const Sinusoid_scan& s, bool refusal = false)
 {
   auto o = own_fields(s, 13);
   Merge_errors e;
@@ -2012,6 +2014,13 @@ Merge_errors merge_errors(const Sinusoid_scan& s)
   e.merged = fine_field_error(s, o->surface);
   std::printf("kernel length %.4f; alone %.6f, merged %.6f; %zu of %zu patches merged, %.1f samples added each\n",
               o->kp.length, e.alone, e.merged, summary.patches_merged, measured, summary.mean_similar_samples);
+  if(refusal && summary.refused)
+  {
+    EXPECT_EQ(summary.patches_merged, 0u);
+    EXPECT_EQ(e.merged, e.alone);
+    return e;
+  }
+  EXPECT_FALSE(summary.refused);
   EXPECT_GT(summary.patches_merged, 0.9 * measured);
   EXPECT_GT(summary.mean_similar_samples, 20.);
   return e;
@@ -2027,6 +2036,46 @@ TEST(SimilarSamples, MergedSamplesBeatThePatchAloneOnSparseBumps)
   const auto s = bump_scan(2500, 0.25, 0.04, 5, 0., 11);
   const Merge_errors e = merge_errors(*s);
   EXPECT_LT(e.merged, 0.8 * e.alone);
+}
+
+// The merge's gate on a detail with no copy: a lattice of bumps that turns with x (a radian across the
+// scan), as the mesh texture turns with its surface (doc/results.md, session 41): twins are look-alikes,
+// turned by a few degrees. The first pass's merged fits predict the own samples worse in total (2.1
+// times the patches alone's leave-one-out error): the merge is refused and the fields are those of the
+// patches alone. With the patch-by-patch refusal only, 10 to 29 of 45 patches were merged, 4 to 16%
+// less accurate.
+TEST(SimilarSamples, LookAlikesAreRefusedAndTheMergeDoesNotHurt)
+{
+  const double lambda = 0.25, A = 0.04;
+  const auto s = height_field_scan(
+      [=](double x, double y) {
+        const double t = 1.0 * x, c = std::cos(t), sn = std::sin(t);
+        const double xr = c * x + sn * y, yr = -sn * x + c * y;
+        return A * std::pow(0.5 + 0.5 * std::cos(2 * pi * xr / lambda), 4) *
+               std::pow(0.5 + 0.5 * std::cos(2 * pi * yr / lambda), 4);
+      },
+      2500, lambda, A, 5, 0., 11);
+  auto o = own_fields(*s, 13);
+  const double alone = fine_field_error(*s, o->surface);
+  std::vector<std::uint8_t> refit(s->patches.size(), 0);
+  std::size_t measured = 0;
+  for(std::size_t i = 0; i < refit.size(); ++i)
+    if(is_measured(*s, o->surface, i))
+    {
+      refit[i] = 1;
+      ++measured;
+    }
+  Similar_samples_parameters sp;
+  sp.refit = &refit;
+  Progress progress(nullptr);
+  const Similar_samples_summary summary = merge_similar_samples(s->patches, o->surface, o->kp, true, sp, 2, progress);
+  const double merged = fine_field_error(*s, o->surface);
+  std::printf("alone %.6f, merged %.6f; %zu of %zu patches merged; own samples' leave-one-out error %.4g alone, "
+              "%.4g merged\n",
+              alone, merged, summary.patches_merged, measured, summary.own_error, summary.merged_error);
+  EXPECT_TRUE(summary.refused);
+  EXPECT_GT(summary.merged_error, summary.own_error);
+  EXPECT_LT(merged, 1.02 * alone);
 }
 
 // A similar patch is only as good as its samples and their registration: when the lenders carry noise of
@@ -2174,11 +2223,13 @@ TEST(SimilarSamples, TwinsPropagatedFromSeedsAreAsGoodAsEverySearch)
 }
 
 // Where the patch alone is already exact (a sinusoid, which the kernel's waves represent), the merge
-// keeps it within a small fraction of the detail's amplitude.
+// keeps it within a small fraction of the detail's amplitude. Since session 41 it is refused there: its
+// similar samples do not predict the own samples better than they do alone (the fields without the
+// waves' prior), and the fields are left as they were.
 TEST(SimilarSamples, MergedSamplesKeepAnExactSinusoid)
 {
   const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0., 11);
-  const Merge_errors e = merge_errors(*s);
+  const Merge_errors e = merge_errors(*s, true);
   EXPECT_LT(e.merged, 0.02 * s->A);
 }
 
@@ -2336,6 +2387,72 @@ TEST(PatchSynthesis, KernelFieldTakesAnExactPriorAndRefusesAWrongOne)
   // amplitude) is above the kernel's own error here (1.6%): the detail is kept either way
   EXPECT_LT(rms(with_exact), 0.04 * 0.1);
   EXPECT_DOUBLE_EQ(rms(with_wrong), rms(alone));
+}
+
+// The merge's gate (Merge_pass::fit_merged_samples()): similar samples are kept where they predict the
+// patch's own samples, each left out in turn, better than the other own samples do. Copies of the detail
+// (the same sine elsewhere) do, and make the field more accurate; look-alikes (the sine a fiftieth of a
+// period off, its amplitude 5% larger) do not, and would make it less accurate. The patch alone's
+// error is that of kernel_field()'s own check on the same fit.
+TEST(SimilarSamples, LeaveOneOutTellsACopyFromALookAlike)
+{
+  Grid_geometry g;
+  g.side = 40;
+  g.bin_width = 0.05; // radius 1
+  const double lambda = 1.;
+  auto f = [&](double u, double v) { return 0.1 * std::sin(2 * pi * u / lambda) * std::cos(pi * v / lambda); };
+  auto look_alike = [&](double u, double v) { return 1.05 * f(u + 0.02 * lambda, v); };
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> U(-1.8f, 1.8f);
+  std::normal_distribution<float> noise(0.f, 0.002f);
+  std::vector<Weighted_sample> own, copies, look_alikes;
+  for(int i = 0; i < 160; ++i) // about 3 samples per period
+  {
+    const float u = U(rng), v = U(rng);
+    own.push_back(Weighted_sample{u, v, static_cast<float>(f(u, v)) + noise(rng), 1.f});
+  }
+  for(int i = 0; i < 640; ++i) // four twins' worth
+  {
+    const float u = U(rng), v = U(rng);
+    copies.push_back(Weighted_sample{u, v, static_cast<float>(f(u, v)) + noise(rng), 1.f});
+    look_alikes.push_back(Weighted_sample{u, v, static_cast<float>(look_alike(u, v)) + noise(rng), 1.f});
+  }
+  Kernel_parameters kp;
+  kp.length = 0.3;
+  kp.nugget = 1e-2;
+  kp.anisotropic = false;
+  kp.waves = false;
+  const double radius = 0.5 * g.side * g.bin_width, extent = radius + kp.reach * kp.length;
+  std::size_t own_count = 0;
+  const double own_error = own_leave_one_out_error(own, own.size(), kp, nullptr, radius, extent, own_count);
+  ASSERT_GT(own_count, 40u);
+  Height_field_workspace ws;
+  auto rms = [&](const Height_field& h) { return field_rms(h, f, 4); };
+  auto merged_fit = [&](const std::vector<Weighted_sample>& similar, Height_field& field, Leave_one_out_check& check) {
+    std::vector<Weighted_sample> all = own;
+    all.insert(all.end(), similar.begin(), similar.end());
+    check.tested = own.size();
+    kernel_field(all, all.size(), g, kp, false, field, ws, nullptr, nullptr, &check);
+  };
+  Height_field alone, with_copies, with_look_alikes;
+  Leave_one_out_check alone_check, copies_check, look_alikes_check;
+  alone_check.tested = own.size();
+  kernel_field(own, own.size(), g, kp, false, alone, ws, nullptr, nullptr, &alone_check);
+  EXPECT_EQ(alone_check.count, own_count);
+  EXPECT_NEAR(alone_check.error, own_error, 1e-9 * own_error);
+  merged_fit(copies, with_copies, copies_check);
+  merged_fit(look_alikes, with_look_alikes, look_alikes_check);
+  std::printf("own samples' leave-one-out error: alone %.3g, with copies %.3g, with look-alikes %.3g; field RMS "
+              "%.3g, %.3g, %.3g\n",
+              own_error, copies_check.error, look_alikes_check.error, rms(alone), rms(with_copies),
+              rms(with_look_alikes));
+  ASSERT_EQ(copies_check.count, own_count);
+  ASSERT_EQ(look_alikes_check.count, own_count);
+  EXPECT_LT(copies_check.error, 0.5 * own_error);
+  EXPECT_GT(look_alikes_check.error, own_error);
+  // and what the gate reads is what the field's accuracy does
+  EXPECT_LT(rms(with_copies), rms(alone));
+  EXPECT_GT(rms(with_look_alikes), rms(alone));
 }
 
 // choose_anisotropy(): on a one-directional detail sampled at about 3 samples per period the kernel is

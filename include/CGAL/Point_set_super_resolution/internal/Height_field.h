@@ -423,13 +423,14 @@ struct Kernel_heights
   std::size_t loo_first = 0;
 
   /// Keeps the samples of `samples[0, n)` within `extent` of the origin (in both coordinates);
-  /// `prior_at(u, v)` gives the prior mean at a sample. Those within `loo_radius` of the origin, the
-  /// only ones whose leave-one-out residuals loo_error() will be asked for, come last, from `loo_first`
-  /// on: inverse_diagonal() then inverts the trailing block of the factor only (by default every
-  /// sample is one of them, in the given order). Returns their count.
+  /// `prior_at(u, v)` gives the prior mean at a sample. Those of the first `tested` within `loo_radius` of
+  /// the origin, the only ones whose leave-one-out residuals loo_error() will be asked for, come last,
+  /// from `loo_first` on: inverse_diagonal() then inverts the trailing block of the factor only (by
+  /// default every sample is one of them, in the given order). Returns their count.
   template <typename Prior>
   std::size_t gather(const std::vector<Weighted_sample>& samples, std::size_t n, double extent, Prior&& prior_at,
-                     double loo_radius = std::numeric_limits<double>::infinity())
+                     double loo_radius = std::numeric_limits<double>::infinity(),
+                     std::size_t tested = std::numeric_limits<std::size_t>::max())
   {
     u.clear();
     v.clear();
@@ -445,7 +446,7 @@ struct Kernel_heights
       {
         const double su = samples[k].u, sv = samples[k].v;
         if(std::abs(su) > extent || std::abs(sv) > extent || !(samples[k].weight > 0) ||
-           (su * su + sv * sv <= r2) != (inner == 1))
+           (k < tested && su * su + sv * sv <= r2) != (inner == 1))
           continue;
         u.push_back(su);
         v.push_back(sv);

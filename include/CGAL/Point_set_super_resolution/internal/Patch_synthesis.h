@@ -500,16 +500,27 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
   return chosen;
 }
 
+/// What kernel_field() measures of its own fit when asked: the sum of the squared leave-one-out
+/// residuals (`error`) of the `count` samples among the first `tested` that lie within the patch radius.
+struct Leave_one_out_check
+{
+  std::size_t tested = 0;
+  double error = 0;
+  std::size_t count = 0;
+};
+
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
 /// field of its similar patches' samples `samples[n_own, end)` as prior mean where that predicts its own
 /// samples better (leave-one-out, closed form, over those within half the patch radius; the comparison
 /// is fair because both predictions leave out the same sample and nothing else). A bin is valid within
 /// two bin widths of an own sample. With `given`, the kernel has that anisotropy rather than the one
 /// choose_anisotropy() finds (one factorisation instead of up to five); the anisotropy used goes to
-/// `used` if given. Returns whether the prior was used.
+/// `used` if given; with `check`, the final fit's leave-one-out error over the first `check->tested`
+/// samples (Leave_one_out_check). Returns whether the prior was used.
 inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_t n_own, const Grid_geometry& grid,
                          const Kernel_parameters& kp, bool robust, Height_field& out, Height_field_workspace& ws,
-                         const Kernel_anisotropy* given = nullptr, Kernel_anisotropy* used = nullptr)
+                         const Kernel_anisotropy* given = nullptr, Kernel_anisotropy* used = nullptr,
+                         Leave_one_out_check* check = nullptr)
 {
   const double radius = 0.5 * grid.side * grid.bin_width;
   const int nb = grid.size();
@@ -538,7 +549,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
     return H;
   };
   // the leave-one-out errors are of the samples within the patch radius (and half of it, for the prior)
-  kh.gather(samples, n_own, extent, prior_at, radius);
+  kh.gather(samples, n_own, extent, prior_at, radius, check ? check->tested : std::numeric_limits<std::size_t>::max());
   has_prior = has_prior && prior_everywhere;
   Eigen::LLT<Eigen::MatrixXd> llt;
   double ratio = 1;
@@ -597,6 +608,8 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
     if(!use_prior)
       kh.solve(llt, false);
   }
+  if(check)
+    check->error = kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, check->count);
   // a bin is fitted within 2 bins or 1.5 input spacings of a sample: within 2 bins only, the fine
   // grid of 13 bins (0.4 spacings each) left holes in the field wherever a sampling gap was wider than
   // 0.8 spacings, and the projection then fell back on flat bilinear steps there (a sinusoid-cylinder of

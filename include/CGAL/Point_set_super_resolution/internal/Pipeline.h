@@ -193,7 +193,11 @@ public:
         threads(settings.threads)
   {}
 
-  /// Returns false when cancelled.
+  /// The own samples' leave-one-out errors (alone, merged) of a merge that was refused, if it was: run()
+  /// then returned false without being cancelled, and a run without the merge is to be made.
+  const std::optional<std::pair<double, double>>& refused_merge() const { return refused_merge_errors; }
+
+  /// Returns false when cancelled, or when the merge was refused (refused_merge()).
   bool run(std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
   {
     return choose_the_parameters() && super_resolve_the_patches() && (!merge || merge_similar_patches_samples()) &&
@@ -655,6 +659,14 @@ private:
         merge_similar_samples(patches, surface, s.kernel, s.robust, merge_parameters, threads, progress);
     if(progress.cancelled())
       return false;
+    if(summary.refused)
+    {
+      // look-alikes, not copies: super_resolve() runs again without the merge, whose wider patches a
+      // run without it does not take
+      refused_merge_errors = {summary.own_error, summary.merged_error};
+      stage_done("merged similar samples (refused)");
+      return false;
+    }
     const std::size_t combined = static_cast<std::size_t>(std::count(refit.begin(), refit.end(), std::uint8_t(1)));
     surface.combined = refit;
     surface.k = static_cast<unsigned int>(std::min<double>(
@@ -797,6 +809,7 @@ private:
   Point_index index;                                                  ///< of the points
   mutable std::deque<std::pair<double, Frame_medians>> frame_medians; ///< frames_over()'s, by radius
   bool merge = false;                                                 ///< whether stage 4b runs
+  std::optional<std::pair<double, double>> refused_merge_errors;      ///< refused_merge()
   double spacing = 0;                                                 ///< the average spacing of the points
   double samples_per_patch = 0;            ///< gathered per patch, on average (for the memory guard)
   double area = 0;                         ///< of the surface
@@ -880,8 +893,43 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   bool done = false;
   try
   {
-    Pipeline pipeline(pts, nrm, s, progress, report);
-    done = parameters_only ? pipeline.choose_the_parameters() : pipeline.run(out_points, out_normals);
+    std::optional<std::pair<double, double>> refused;
+    std::vector<std::pair<std::string, double>> refused_seconds;
+    {
+      Pipeline pipeline(pts, nrm, s, progress, report);
+      done = parameters_only ? pipeline.choose_the_parameters() : pipeline.run(out_points, out_normals);
+      refused = pipeline.refused_merge();
+      refused_seconds = report.stage_seconds;
+    }
+    if(refused && !progress.cancelled())
+    {
+      // The merge's first pass made the own samples' leave-one-out error larger in total: its similar
+      // patches are look-alikes, and the run is made again without the merge and its wider patches, its
+      // progress from where the refused one stopped (CGAL's blobby.off with the mesh texture: 0.00205
+      // with the merge, 0.00167 without; doc/results.md, session 41).
+      const double from = progress.stage_start() + progress.stage_width();
+      Progress again([&](double f) { return !callback || callback(from + (1. - from) * f); });
+      Settings without = s;
+      without.merge_similar_samples = false;
+      const Super_resolution_report first = report;
+      report = Super_resolution_report();
+      report.number_of_input_points = first.number_of_input_points;
+      report.number_of_dropped_points = first.number_of_dropped_points;
+      report.number_of_duplicate_points = first.number_of_duplicate_points;
+      for(const auto& t : refused_seconds)
+        report.stage_seconds.emplace_back("refused merge run: " + t.first, t.second);
+      Pipeline pipeline(pts, nrm, without, again, report);
+      done = pipeline.run(out_points, out_normals);
+      report.estimated_memory_bytes = std::max(report.estimated_memory_bytes, first.estimated_memory_bytes);
+      for(auto& r : report.parameter_reasons)
+        if(r.first == std::string("merge_similar_samples"))
+          r.second = "off: in a first run the similar patches' samples predicted the patches' own samples "
+                     "worse than the own samples alone (leave-one-out, " +
+                     significant(refused->second) + " against " + significant(refused->first) +
+                     "): look-alikes, not copies";
+      if(again.cancelled())
+        progress.cancel();
+    }
   }
   catch(const std::bad_alloc&)
   {

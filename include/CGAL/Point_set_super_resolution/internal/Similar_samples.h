@@ -675,21 +675,53 @@ struct Similar_samples_summary
   double mean_similar_samples = 0; ///< lifted samples added per merged patch
   std::size_t seeds = 0;           ///< patches that searched the kd-tree (the last pass's)
   double mean_candidates = 0;      ///< candidates compared per refitted patch (the last pass's)
+  /// the sums over the refitted patches of their own samples' leave-one-out errors, in the fit of the
+  /// own samples alone and in the merged fit (own_leave_one_out_error(), Leave_one_out_check)
+  double own_error = 0, merged_error = 0;
+  /// whether the first pass's merged fits predicted the own samples no better than the own samples
+  /// alone, in total (merge_similar_samples()), and the fields were left as they were
+  bool refused = false;
 };
 
 /// One pass of stage 4b (run()): refits the fine fields of `surface` on their own samples and those of their
 /// most similar patches, found in every orientation on the fields as they are (see the file's comment),
 /// by kernel regression with `kp`.
+/// The leave-one-out error of a kernel fit of the own samples alone, `samples[0, own_count)` within
+/// `extent` of the centre (in both coordinates), with the kernel `kp` and `anisotropy` (if given): the
+/// sum of the squared residuals of the `count` of them within `radius` (Leave_one_out_check's, the
+/// patch alone). The merge compares it with the same samples' error in the merged fit.
+inline double own_leave_one_out_error(const std::vector<Weighted_sample>& samples, std::size_t own_count,
+                                      const Kernel_parameters& kp, const Kernel_anisotropy* anisotropy, double radius,
+                                      double extent, std::size_t& count)
+{
+  Kernel_heights kh;
+  kh.length = kp.length;
+  kh.nugget = kp.nugget;
+  if(anisotropy && kp.anisotropic)
+  {
+    kh.aspect = anisotropy->aspect;
+    kh.gu = anisotropy->gu;
+    kh.gv = anisotropy->gv;
+  }
+  kh.gather(
+      samples, own_count, extent, [](double, double) { return 0.; }, radius);
+  count = 0;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  if(!kh.factorise(llt) || !kh.solve(llt, false))
+    return std::numeric_limits<double>::infinity();
+  return kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, count);
+}
+
 class Merge_pass
 {
 public:
   Merge_pass(const Patch_set& patches, Super_resolved_surface& surface, const Kernel_parameters& kp, bool robust,
-             const Similar_samples_parameters& sp, bool last_pass, int threads, Progress& progress)
+             const Similar_samples_parameters& sp, bool last_pass, bool gate, int threads, Progress& progress)
       : patches(patches), surface(surface), kp(kp), robust(robust), sp(sp), threads(threads), progress(progress),
         n(patches.size()), g(surface.grid), lg(patches.lr_grid), nsr(g.size()), nb(lg.size()),
         half(0.5 * g.side * g.bin_width), overlap(2. * (half + 1.5 * lg.bin_width)),
         stage_start(progress.stage_start()), stage_width(progress.stage_width()),
-        clear_unreached(last_pass && sp.fit_radius > 0)
+        clear_unreached(last_pass && sp.fit_radius > 0), gate(gate)
   {}
 
   Similar_samples_summary run()
@@ -702,6 +734,8 @@ public:
       merged_valid = surface.bin_valid;
     merged.assign(n, 0);
     added.assign(n, 0);
+    own_errors.assign(n, 0.);
+    merged_errors.assign(n, 0.);
     ws.resize(threads);
     choose_seeds();
     // the seeds first (a seed costs about five others: 2048 candidates), then the others from their twins
@@ -976,9 +1010,26 @@ private:
     // with the anisotropy stage 4 chose for the patch's own samples: choosing it again on the merged
     // samples took four more factorisations per ridged patch for the same fields (sinusoids at 4,000
     // points: 100 -> 42 s, accuracy within 0.6%; doc/results.md, session 26)
-    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw,
-                 surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i]);
+    const Kernel_anisotropy* anisotropy = surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i];
+    Leave_one_out_check check;
+    check.tested = own_kept;
+    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw, anisotropy, nullptr, &check);
     if(w.field.valid.size() != static_cast<std::size_t>(nsr))
+      return;
+    // The similar samples must predict the patch's own samples better than the own samples do (each left
+    // out in turn): a look-alike does not. On CGAL's blobby.off with the mesh texture (4,000 points, 3
+    // spacings per period, 0.01% noise) the twins raise the own samples' leave-one-out error 1.5 times
+    // in total and lower it in a quarter of the patches; on the generated textured shapes they lower it
+    // 11 to 20 times in every patch (doc/results.md, session 41).
+    std::size_t own_tested = 0;
+    const double own_error =
+        own_leave_one_out_error(w.samples, own_kept, kp, anisotropy, half, half + kp.reach * kp.length, own_tested);
+    if(own_tested == check.count && own_tested > 0 && std::isfinite(own_error) && std::isfinite(check.error))
+    {
+      own_errors[i] = own_error;
+      merged_errors[i] = check.error;
+    }
+    if(!(own_tested == check.count && own_tested > 0 && check.error < own_error))
       return;
     bool any = false;
     for(int b = 0; b < nsr; ++b)
@@ -996,6 +1047,12 @@ private:
   /// The merged fields replace the fields; the summary.
   void finish()
   {
+    // in the patches' order, so that the sums do not depend on the thread count
+    for(std::size_t i = 0; i < n; ++i)
+    {
+      summary.own_error += own_errors[i];
+      summary.merged_error += merged_errors[i];
+    }
     std::size_t refitted_count = 0, compared_count = 0;
     for(std::size_t i = 0; i < n; ++i)
       if(refitted[i])
@@ -1005,6 +1062,11 @@ private:
         summary.seeds += is_seed[i];
       }
     summary.mean_candidates = refitted_count ? double(compared_count) / double(refitted_count) : 0.;
+    if(gate && !(summary.merged_error < summary.own_error))
+    {
+      summary.refused = true; // the fields stay as they were
+      return;
+    }
     surface.heights.swap(merged_heights);
     if(clear_unreached)
       surface.bin_valid.swap(merged_valid);
@@ -1033,6 +1095,7 @@ private:
   const double overlap; ///< patches closer than this overlap the query's and share its samples
   const double stage_start, stage_width;
   const bool clear_unreached;
+  const bool gate; ///< whether the pass is refused where the merged fits predict the own samples worse (finish())
   Similar_samples_summary summary;
   std::vector<float> coarse; ///< the fields at the low-resolution centres
   std::vector<std::uint8_t> coarse_valid;
@@ -1044,6 +1107,7 @@ private:
   std::vector<std::uint8_t> merged_valid;
   std::vector<std::uint8_t> merged;
   std::vector<std::size_t> added;
+  std::vector<double> own_errors, merged_errors; ///< the gate's, per patch (0 where not measured)
   std::vector<Workspace> ws;
   std::vector<std::uint8_t> refitted, is_seed;
   std::vector<std::vector<Oriented_match>> seed_twins;
@@ -1054,10 +1118,10 @@ private:
 /// One pass of stage 4b (Merge_pass).
 inline Similar_samples_summary merge_pass(const Patch_set& patches, Super_resolved_surface& surface,
                                           const Kernel_parameters& kp, bool robust,
-                                          const Similar_samples_parameters& sp, bool last_pass, int threads,
+                                          const Similar_samples_parameters& sp, bool last_pass, bool gate, int threads,
                                           Progress& progress)
 {
-  return Merge_pass(patches, surface, kp, robust, sp, last_pass, threads, progress).run();
+  return Merge_pass(patches, surface, kp, robust, sp, last_pass, gate, threads, progress).run();
 }
 
 /// Stage 4b: `sp.passes` passes of merge_pass(). `kp` is the kernel stage 4 used; the merge's fits leave
@@ -1082,8 +1146,8 @@ inline Similar_samples_summary merge_similar_samples(const Patch_set& patches, S
   {
     progress.begin_stage(start + width * pass / passes, width / passes);
     const bool last = pass + 1 == passes;
-    summary = merge_pass(patches, surface, lean, robust && last, sp, last, threads, progress);
-    if(progress.cancelled())
+    summary = merge_pass(patches, surface, lean, robust && last, sp, last, pass == 0, threads, progress);
+    if(progress.cancelled() || summary.refused)
       break;
   }
   return summary;
