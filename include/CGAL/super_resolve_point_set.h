@@ -151,7 +151,11 @@ namespace CGAL {
                              the sampling or buried in the noise), the run is the run with `false`, to the
                              bit, and `Super_resolution_report::merge_similar_samples` says so (a smooth
                              torus of 4,000 points at 0.01 to 0.5% noise: 9 to 5% more accurate than with
-                             the merge)}
+                             the merge). A patch keeps its merged field only where the similar patches'
+                             samples predict its own samples (each left out in turn) better than its other
+                             own samples do; where the first pass's merged fields do not in total (twins
+                             that are look-alikes, not copies: a texture that turns with the surface), the
+                             run is also the run with `false`, to the bit, with the reason in the report}
        \cgalParamType{Boolean}
        \cgalParamDefault{`true`}
      \cgalParamNEnd
