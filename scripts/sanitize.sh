@@ -33,7 +33,9 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # kernel_field() KernelHeightsBeatTheLocalPlane... runs here; and two interface tests whose runs are long
 # under the sanitizers and whose code the others run (ParametersInAnyOrderAndPointSet3Maps, five runs for
 # the order of named parameters and Point_set_3's maps, 316 s in session 38's CI;
-# MergeIsOffWhereTheScanHasNoDetail, three runs, whose probe every default run here makes); and
-# test_evaluation, not built here
+# MergeIsOffWhereTheScanHasNoDetail, three runs, whose probe every default run here makes); and the
+# merge's refusal at the stage level (LookAlikesAreRefusedAndTheMergeDoesNotHurt, 142 s under the
+# sanitizers in session 41's CI), whose code MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes runs here
+# through the whole pipeline; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|LookAlikesAreRefusedAndTheMergeDoesNotHurt|test_evaluation_NOT_BUILT"
