@@ -894,12 +894,10 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   try
   {
     std::optional<std::pair<double, double>> refused;
-    std::vector<std::pair<std::string, double>> refused_seconds;
     {
       Pipeline pipeline(pts, nrm, s, progress, report);
       done = parameters_only ? pipeline.choose_the_parameters() : pipeline.run(out_points, out_normals);
       refused = pipeline.refused_merge();
-      refused_seconds = report.stage_seconds;
     }
     if(refused && !progress.cancelled())
     {
@@ -916,7 +914,7 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
       report.number_of_input_points = first.number_of_input_points;
       report.number_of_dropped_points = first.number_of_dropped_points;
       report.number_of_duplicate_points = first.number_of_duplicate_points;
-      for(const auto& t : refused_seconds)
+      for(const auto& t : first.stage_seconds)
         report.stage_seconds.emplace_back("refused merge run: " + t.first, t.second);
       Pipeline pipeline(pts, nrm, without, again, report);
       done = pipeline.run(out_points, out_normals);

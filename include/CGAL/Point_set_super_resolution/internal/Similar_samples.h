@@ -683,9 +683,6 @@ struct Similar_samples_summary
   bool refused = false;
 };
 
-/// One pass of stage 4b (run()): refits the fine fields of `surface` on their own samples and those of their
-/// most similar patches, found in every orientation on the fields as they are (see the file's comment),
-/// by kernel regression with `kp`.
 /// The leave-one-out error of a kernel fit of the own samples alone, `samples[0, own_count)` within
 /// `extent` of the centre (in both coordinates), with the kernel `kp` and `anisotropy` (if given): the
 /// sum of the squared residuals of the `count` of them within `radius` (Leave_one_out_check's, the
@@ -712,6 +709,9 @@ inline double own_leave_one_out_error(const std::vector<Weighted_sample>& sample
   return kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, count);
 }
 
+/// One pass of stage 4b (run()): refits the fine fields of `surface` on their own samples and those of their
+/// most similar patches, found in every orientation on the fields as they are (see the file's comment),
+/// by kernel regression with `kp`.
 class Merge_pass
 {
 public:
@@ -1024,12 +1024,14 @@ private:
     std::size_t own_tested = 0;
     const double own_error =
         own_leave_one_out_error(w.samples, own_kept, kp, anisotropy, half, half + kp.reach * kp.length, own_tested);
-    if(own_tested == check.count && own_tested > 0 && std::isfinite(own_error) && std::isfinite(check.error))
+    const bool measured =
+        own_tested == check.count && own_tested > 0 && std::isfinite(own_error) && std::isfinite(check.error);
+    if(measured)
     {
       own_errors[i] = own_error;
       merged_errors[i] = check.error;
     }
-    if(!(own_tested == check.count && own_tested > 0 && check.error < own_error))
+    if(!(measured && check.error < own_error))
       return;
     bool any = false;
     for(int b = 0; b < nsr; ++b)
@@ -1044,7 +1046,7 @@ private:
     added[i] = w.samples.size() - own_kept;
   }
 
-  /// The merged fields replace the fields; the summary.
+  /// The merged fields replace the fields, unless the pass is a `gate` that refuses them; the summary.
   void finish()
   {
     // in the patches' order, so that the sums do not depend on the thread count
