@@ -159,7 +159,7 @@ const std::vector<Qsr_variant>& qsr_variants()
 /// the classical methods of the tables
 const std::vector<std::string> classical_methods{"APSS", "RIMLS", "EAR", "local fit"};
 
-Row run_method(const std::string& method, const Case& c, std::size_t output_size, const Config& cfg,
+Row run_method(const std::string& method, const Case& c, std::size_t output_count, const Config& cfg,
                psr::Report* report = nullptr)
 {
   Row r;
@@ -173,19 +173,19 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_size
   if(method == "input")
     out = c.input;
   else if(method == "local fit")
-    out = psr::upsample("local-fit", c.input, output_size);
+    out = psr::upsample("local-fit", c.input, output_count);
   else if(method == "APSS" || method == "RIMLS" || method == "EAR")
   {
     std::string name = method;
     for(char& ch : name)
       ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    out = psr::upsample(name, c.input, output_size);
+    out = psr::upsample(name, c.input, output_count);
   }
   else
   {
     psr::Qsr_options o = cfg.qsr;
     o.threads = cfg.threads;
-    o.output_size = output_size;
+    o.output_count = output_count;
     const auto v = std::find_if(qsr_variants().begin(), qsr_variants().end(),
                                 [&](const Qsr_variant& x) { return x.first == method; });
     if(v == qsr_variants().end())
@@ -240,12 +240,12 @@ void print_rows(const std::vector<Row>& rows, double diagonal)
 }
 
 std::vector<Row> compare(const Case& c, const std::vector<std::string>& methods, const Config& cfg,
-                         std::size_t output_size)
+                         std::size_t output_count)
 {
   std::vector<Row> rows;
   rows.push_back(run_method("input", c, 0, cfg));
   for(const std::string& m : methods)
-    rows.push_back(run_method(m, c, output_size, cfg));
+    rows.push_back(run_method(m, c, output_count, cfg));
   return rows;
 }
 
@@ -575,7 +575,7 @@ void diagnose(const Config& cfg)
     Diagnosis d(*c.shape, 1500);
     psr::Qsr_options o = cfg.qsr;
     o.threads = cfg.threads;
-    o.output_size = 4 * c.input.size();
+    o.output_count = 4 * c.input.size();
     o.evaluation.observer = &d;
     std::vector<double> in;
     for(const psr::Oriented_point& p : c.input)
@@ -654,9 +654,9 @@ int main(int argc, char** argv)
     else if(a == "--threads")
       cfg.threads = std::stoi(value());
     else if(a == "--sr-bins")
-      cfg.qsr.sr_bins = std::stoul(value());
+      cfg.qsr.sr_side = std::stoul(value());
     else if(a == "--lr-bins")
-      cfg.qsr.lr_bins = std::stoul(value());
+      cfg.qsr.lr_side = std::stoul(value());
     else if(a == "--max-similar")
       cfg.qsr.max_similar = std::stoul(value());
     else if(a == "--patch-radius")

@@ -50,9 +50,9 @@ echo "cgal6: building against CGAL $version from Debian unstable (log in build-c
 cmake -S . -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" -DCGAL_DIR="$config" \
   -DPSR_BUILD_BENCHMARK=OFF >> "$log" 2>&1 ||
   { tail -n 50 "$log"; exit 1; }
-grep -q "$dir/cgal/usr/include" "$dir/build/CMakeFiles/psr_support.dir/flags.make" ||
+grep -q "$dir/cgal/usr/include" "$dir/build/CMakeFiles/psr_tool.dir/flags.make" ||
   { echo "cgal6: the build does not use the downloaded CGAL headers"; exit 1; }
-# the library (psr_support), the public header through the stage tests and the example; not the tool, nor
+# the libraries (psr_tool, psr_evaluation), the public header through the stage tests and the example; not the tool, nor
 # test_end_to_end (the interface, robustness and end-to-end tests), nor the evaluation harness's tests,
 # run by the Debian 12 build only: they drive the same stages through the public header that the example
 # compiles here, and building and running them took 500 of this script's 1,064 s in session 29's CI

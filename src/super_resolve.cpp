@@ -101,7 +101,7 @@ int main(int argc, char** argv)
     };
     if(method != "qsr")
     {
-      const std::size_t count = o.output_size.value_or(4 * in.points.size());
+      const std::size_t count = o.output_count.value_or(4 * in.points.size());
       const auto t1 = std::chrono::steady_clock::now();
       const psr::Oriented_points out = psr::upsample(method, in.points, count);
       if(interrupted.load())
@@ -129,7 +129,7 @@ int main(int argc, char** argv)
     if(out.empty())
       throw psr::File_error("the super-resolution produced no point");
     psr::write_point_set(output, out);
-    if(!quiet && !o.output_size && out.size() < in.points.size())
+    if(!quiet && !o.output_count && out.size() < in.points.size())
       std::cout << "warning: the output holds fewer points (" << out.size() << ") than the input (" << in.points.size()
                 << ") at these parameters; --output-size sets the count\n";
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

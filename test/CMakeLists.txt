@@ -3,11 +3,11 @@ include(GoogleTest)
 
 # Stage tests include the internal headers directly; the others use the compiled support library.
 add_executable(test_stages test_stages.cpp)
-target_link_libraries(test_stages PRIVATE Point_set_super_resolution psr_support GTest::gtest_main)
+target_link_libraries(test_stages PRIVATE Point_set_super_resolution psr_evaluation GTest::gtest_main)
 gtest_discover_tests(test_stages DISCOVERY_TIMEOUT 60)
 
 add_executable(test_end_to_end test_end_to_end.cpp test_interface.cpp)
-target_link_libraries(test_end_to_end PRIVATE Point_set_super_resolution psr_support GTest::gtest_main)
+target_link_libraries(test_end_to_end PRIVATE Point_set_super_resolution psr_evaluation GTest::gtest_main)
 target_compile_definitions(test_end_to_end PRIVATE PSR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # the sanitizer build runs 3 to 10 times slower (scripts/sanitize.sh raises this)
 set(PSR_END_TO_END_TIMEOUT 300 CACHE STRING "Timeout of each test of test_end_to_end, in seconds")
@@ -21,7 +21,7 @@ add_test(NAME example COMMAND bash -c "$<TARGET_FILE:generate_shape> bumpy-spher
 
 
 add_executable(test_evaluation test_evaluation.cpp)
-target_link_libraries(test_evaluation PRIVATE psr_support GTest::gtest_main)
+target_link_libraries(test_evaluation PRIVATE psr_evaluation GTest::gtest_main)
 gtest_discover_tests(test_evaluation DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 if(TARGET super_resolution_benchmark)

@@ -46,7 +46,7 @@ Outcome evaluate(const std::string& name, std::size_t input_points, double perio
   d.noise_fraction = noise;
   d.seed = 22;
   const psr::Oriented_points input = psr::degrade(truth, shape->diagonal(), d);
-  options.output_size = 4 * input.size();
+  options.output_count = 4 * input.size();
   const psr::Oriented_points out = psr::super_resolve(input, options);
   const psr::Oriented_points lf = psr::local_fit_upsample(input, out.size());
   auto dist = [&](const psr::Vec3& q) { return shape->distance(q); };
@@ -171,7 +171,7 @@ TEST(EndToEnd, MergedSimilarSamplesImproveOnThePatchAloneAtTheSameGrid)
   const Outcome m = evaluate("knurled-torus", 4000, 4.);
   psr::Qsr_options alone;
   alone.max_similar = 0;
-  alone.sr_bins = 13; // the grid the default run chooses on this shape
+  alone.sr_side = 13; // the grid the default run chooses on this shape
   const Outcome a = evaluate("knurled-torus", 4000, 4., alone);
   std::printf("knurled torus, 4,000 points: merged %.6f / %.6f, patch alone at 13 bins %.6f / %.6f (accuracy / "
               "coverage)\n",
@@ -499,7 +499,7 @@ TEST(Fuzz, CorpusPointSetsAreSuperResolvedOrRefused)
       psr::Read_result r = psr::read_point_set(corpus + "xyz/" + e.file);
       psr::prepare_points(r, false, e.file);
       psr::Qsr_options o;
-      o.output_size = 200;
+      o.output_count = 200;
       out = psr::super_resolve(r.points, o);
     }
     catch(const psr::File_error&)

@@ -180,7 +180,7 @@ TEST(PeakMemory, QsrEstimateBoundsItsPeak)
   for(std::size_t output : {std::size_t(0), std::size_t(48000)})
   {
     psr::Qsr_options o;
-    o.output_size = output;
+    o.output_count = output;
     o.merge_similar_samples = output == 0;
     psr::Report report;
     const psr::Peak_memory memory;
@@ -210,7 +210,7 @@ TEST(PeakMemory, GuardUsesTheGridTheRunChooses)
   psr::super_resolve(input, o, &chosen);
   ASSERT_LT(chosen.number_of_super_resolution_bins, 3 * chosen.number_of_low_resolution_bins);
   psr::Qsr_options largest = o;
-  largest.sr_bins = 3 * chosen.number_of_low_resolution_bins;
+  largest.sr_side = 3 * chosen.number_of_low_resolution_bins;
   psr::Report big;
   psr::super_resolve(input, largest, &big);
   std::printf("estimates: %.0f MB with m_sr %u, %.0f MB with m_sr %u\n", chosen.estimated_memory_bytes / 1e6,

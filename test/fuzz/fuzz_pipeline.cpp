@@ -40,7 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   psr::Qsr_options o;
   o.threads = 1;
-  o.output_size = 4 * r.points.size() + 1;
+  o.output_count = 4 * r.points.size() + 1;
   try
   {
     const psr::Oriented_points out = psr::super_resolve(r.points, o);

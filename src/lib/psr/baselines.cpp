@@ -3,10 +3,10 @@
 
 #include "psr/baselines.h"
 
-#include "psr/evaluation.h"
-
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Monge_via_jet_fitting.h>
 #include <CGAL/Point_set_super_resolution/internal/Point_index.h>
+#include <CGAL/Point_set_super_resolution/internal/Poisson_resampling.h>
 #include <CGAL/edge_aware_upsample_point_set.h>
 #include <CGAL/property_map.h>
 
@@ -248,6 +248,60 @@ Oriented_points upsample(const std::string& method, const Oriented_points& input
   if(method == "local-fit")
     return local_fit_upsample(input, count);
   throw std::invalid_argument("unknown baseline '" + method + "'");
+}
+
+Oriented_points local_fit_upsample(const Oriented_points& input, std::size_t count, unsigned int k)
+{
+  const std::vector<Vec3> pts = positions(input);
+  PSRI::Point_index index(pts);
+  typedef CGAL::Monge_via_jet_fitting<PSRI::Local_kernel> Monge;
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  double area = 0, spacing = 0;
+  for(const Vec3& p : pts)
+  {
+    index.knn_query(p, 9, nn);
+    area += 3.14159265358979323846 * nn.back().second / 8.;
+    spacing += std::sqrt(nn[1].second);
+  }
+  spacing /= double(pts.size());
+  std::vector<Vec3> cand;
+  std::vector<Vec3> cand_n;
+  // candidates on a small grid around each point: about 4 times the target count
+  const double per_point = 4. * double(count) / double(pts.size());
+  const int g = std::max(2, static_cast<int>(std::ceil(std::sqrt(per_point))));
+  for(std::size_t i = 0; i < pts.size(); ++i)
+  {
+    index.knn_query(pts[i], k, nn);
+    std::vector<PSRI::Local_kernel::Point_3> local;
+    for(const auto& c : nn)
+    {
+      const Vec3 q = pts[c.first] - pts[i];
+      local.emplace_back(q.x(), q.y(), q.z());
+    }
+    if(local.size() < 6)
+      continue;
+    Monge fit;
+    Monge::Monge_form f = fit(local.begin(), local.end(), 2, 2);
+    f.comply_wrt_given_normal(PSRI::Local_kernel::Vector_3(input[i].n.x(), input[i].n.y(), input[i].n.z()));
+    const auto o = f.origin();
+    const auto d1 = f.maximal_principal_direction(), d2 = f.minimal_principal_direction(), nv = f.normal_direction();
+    const Vec3 O = pts[i] + Vec3(o.x(), o.y(), o.z()), D1(d1.x(), d1.y(), d1.z()), D2(d2.x(), d2.y(), d2.z()),
+               N(nv.x(), nv.y(), nv.z());
+    const double k1 = f.principal_curvatures(0), k2 = f.principal_curvatures(1);
+    for(int a = 0; a < g; ++a)
+      for(int b = 0; b < g; ++b)
+      {
+        const double x = ((a + 0.5) / g - 0.5) * spacing, y = ((b + 0.5) / g - 0.5) * spacing;
+        const double z = 0.5 * (k1 * x * x + k2 * y * y);
+        cand.push_back(O + x * D1 + y * D2 + z * N);
+        cand_n.push_back((N - k1 * x * D1 - k2 * y * D2).normalized());
+      }
+  }
+  const std::vector<std::uint32_t> kept = PSRI::eliminate_samples(cand, count, area, 0., PSRI::available_threads());
+  Oriented_points out;
+  for(std::uint32_t i : kept)
+    out.push_back(Oriented_point{cand[i], cand_n[i]});
+  return out;
 }
 
 } // namespace psr

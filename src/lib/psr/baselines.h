@@ -9,7 +9,7 @@
 #ifndef PSR_BASELINES_H
 #define PSR_BASELINES_H
 
-#include "psr/shapes.h"
+#include "psr/points.h"
 
 #include <string>
 
@@ -27,6 +27,11 @@ struct Mls_options
   double sigma_n = 0.75; ///< normal scale ("sharpness")
   int max_fitting_iterations = 3;
 };
+
+/// A plain local fit: each input point's degree-2 jet (its `k` neighbours) is sampled around the point
+/// and candidates are projected onto the jet of their nearest input point, then resampled to `count`
+/// points by sample elimination. What interpolation alone gives, without similar patches.
+Oriented_points local_fit_upsample(const Oriented_points& input, std::size_t count, unsigned int k = 18);
 
 /// Points near the surface, well spread, `count` of them: samples of each input point's jet around it,
 /// resampled by sample elimination. The starting points that the MLS baselines project.

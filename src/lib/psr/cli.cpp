@@ -4,7 +4,7 @@
 #include "psr/cli.h"
 
 #include "psr/baselines.h"
-#include "psr/evaluation.h"
+#include "psr/preprocess.h"
 
 #include <sys/stat.h>
 
@@ -82,6 +82,32 @@ long long parse_int(const std::string& opt, const std::string& v, long long lo, 
 
 } // namespace
 
+namespace {
+/// The options of a command line checked together: an input, an output of a known extension that is
+/// not the input (unless only explaining).
+void check_arguments(const Tool_options& t)
+{
+  if(t.input.empty())
+    throw Usage_error("no input file");
+  if(t.explain && t.method != "qsr")
+    throw Usage_error("--explain explains the parameters of the qsr method only");
+  if(t.output.empty() && t.explain)
+    return;
+  if(t.output.empty())
+    throw Usage_error("no output file (-o OUTPUT)");
+  {
+    // refuse to overwrite the input: the same path, or another name of the same file
+    struct stat a, b;
+    if(t.input == t.output || (::stat(t.input.c_str(), &a) == 0 && ::stat(t.output.c_str(), &b) == 0 &&
+                               a.st_dev == b.st_dev && a.st_ino == b.st_ino))
+      throw Usage_error("the output '" + t.output + "' is the input file");
+  }
+  const std::string ext = extension(t.output);
+  if(ext != ".xyz" && ext != ".ply")
+    throw Usage_error("output '" + t.output + "' must end in .xyz or .ply");
+}
+} // namespace
+
 Tool_options parse_arguments(const std::vector<std::string>& args)
 {
   Tool_options t;
@@ -125,13 +151,13 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     else if(a == "--similarity-radius")
       o.similarity_radius = parse_radius(a, value());
     else if(a == "--lr-bins")
-      o.lr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
+      o.lr_side = static_cast<unsigned int>(parse_int(a, value(), 2, 64));
     else if(a == "--sr-bins")
-      o.sr_bins = static_cast<unsigned int>(parse_int(a, value(), 2, 256));
+      o.sr_side = static_cast<unsigned int>(parse_int(a, value(), 2, 256));
     else if(a == "--max-similar")
       o.max_similar = static_cast<unsigned int>(parse_int(a, value(), 0, 4096));
     else if(a == "--output-size")
-      o.output_size = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
+      o.output_count = static_cast<std::size_t>(parse_int(a, value(), 1, 2000000000LL));
     else if(a == "--threads")
       o.threads = static_cast<int>(parse_int(a, value(), 0, 1024));
     else if(a == "--method")
@@ -164,24 +190,7 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     if(has_attached && !value_taken)
       throw Usage_error("option " + a + " takes no value");
   }
-  if(t.input.empty())
-    throw Usage_error("no input file");
-  if(t.explain && t.method != "qsr")
-    throw Usage_error("--explain explains the parameters of the qsr method only");
-  if(t.output.empty() && t.explain)
-    return t;
-  if(t.output.empty())
-    throw Usage_error("no output file (-o OUTPUT)");
-  {
-    // refuse to overwrite the input: the same path, or another name of the same file
-    struct stat a, b;
-    if(t.input == t.output || (::stat(t.input.c_str(), &a) == 0 && ::stat(t.output.c_str(), &b) == 0 &&
-                               a.st_dev == b.st_dev && a.st_ino == b.st_ino))
-      throw Usage_error("the output '" + t.output + "' is the input file");
-  }
-  const std::string ext = extension(t.output);
-  if(ext != ".xyz" && ext != ".ply")
-    throw Usage_error("output '" + t.output + "' must end in .xyz or .ply");
+  check_arguments(t);
   return t;
 }
 
@@ -192,6 +201,64 @@ std::string format_number(double x)
   char buffer[32];
   std::snprintf(buffer, sizeof(buffer), "%.3g", x);
   return buffer;
+}
+/// Normals estimated (unless `has_normals`) and oriented on each separate part of the scan on its own:
+/// the orientation propagates from a part's highest point along its neighbours and cannot cross to
+/// another part (a second object's normals came out half flipped); a part of fewer than 20 points is a
+/// stray, dropped. What was done goes to `messages` (`conflicts`: the file's normals' conflict fraction).
+void orient_by_parts(Oriented_points& pts, bool has_normals, double conflicts, const std::string& name,
+                     std::vector<std::string>& messages)
+{
+  const unsigned int k = 18;
+  const std::size_t smallest_part = 20;
+  double link = 0;
+  const std::vector<std::vector<std::uint32_t>> parts = separate_parts(pts, k, 4., link);
+  std::size_t strays = 0, stray_groups = 0, kept_parts = 0;
+  for(const std::vector<std::uint32_t>& part : parts)
+    if(part.size() < smallest_part)
+    {
+      strays += part.size();
+      ++stray_groups;
+    }
+    else
+      ++kept_parts;
+  if(kept_parts == 0)
+    throw File_error("'" + name + "' has no group of " + std::to_string(smallest_part) +
+                     " points with neighbours closer than " + format_number(link) + " to estimate normals on");
+  std::size_t unoriented = 0;
+  auto estimate_and_orient = [&](Oriented_points& part) {
+    if(!has_normals)
+      estimate_normals(part, k);
+    unoriented += orient_normals_mst(part, k);
+  };
+  Oriented_points all;
+  for(const std::vector<std::uint32_t>& part : parts)
+  {
+    if(part.size() < smallest_part)
+      continue;
+    Oriented_points p;
+    p.reserve(part.size());
+    for(std::uint32_t i : part)
+      p.push_back(pts[i]);
+    estimate_and_orient(p);
+    all.insert(all.end(), p.begin(), p.end());
+  }
+  pts.swap(all);
+  std::string what = has_normals
+                         ? "warning: the normals are not consistently oriented (" +
+                               std::to_string(std::lround(100 * conflicts)) +
+                               "% of neighbouring normals point to opposite sides); oriented them by MST"
+                         : std::string("estimated normals by jet fitting (18 neighbours) and oriented them by MST");
+  if(kept_parts > 1)
+    what += ", on each of the " + std::to_string(kept_parts) + " separate parts of the scan on its own";
+  if(unoriented)
+    what += " (" + std::to_string(unoriented) + " could not be oriented)";
+  messages.push_back(what);
+  if(strays)
+    messages.push_back("warning: dropped " + std::to_string(strays) + " isolated point" + (strays > 1 ? "s" : "") +
+                       " (" + std::to_string(stray_groups) + " group" + (stray_groups > 1 ? "s" : "") +
+                       " of fewer than " + std::to_string(smallest_part) + " points, no neighbour within " +
+                       format_number(link) + ")");
 }
 } // namespace
 
@@ -223,7 +290,6 @@ std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, c
     const std::size_t removed = psr::remove_outliers(pts);
     messages.push_back("removed " + std::to_string(removed) + " outliers (CGAL::remove_outliers, 24 neighbours)");
   }
-  const unsigned int k = 18;
   double conflicts = 0;
   if(in.has_normals)
   {
@@ -244,58 +310,7 @@ std::vector<std::string> prepare_points(Read_result& in, bool remove_outliers, c
   else if(pts.size() < 20)
     throw File_error("'" + name + "' has too few points (" + std::to_string(pts.size()) + ") to estimate normals");
 
-  // Normals are estimated and oriented on each separate part of the scan on its own: the orientation
-  // propagates from a part's highest point along its neighbours and cannot cross to another part (a second
-  // object's normals came out half flipped); a part of fewer than 20 points is a stray, dropped.
-  const std::size_t smallest_part = 20;
-  double link = 0;
-  const std::vector<std::vector<std::uint32_t>> parts = separate_parts(pts, k, 4., link);
-  std::size_t strays = 0, stray_groups = 0, kept_parts = 0;
-  for(const std::vector<std::uint32_t>& part : parts)
-    if(part.size() < smallest_part)
-    {
-      strays += part.size();
-      ++stray_groups;
-    }
-    else
-      ++kept_parts;
-  if(kept_parts == 0)
-    throw File_error("'" + name + "' has no group of " + std::to_string(smallest_part) +
-                     " points with neighbours closer than " + format_number(link) + " to estimate normals on");
-  std::size_t unoriented = 0;
-  auto estimate_and_orient = [&](Oriented_points& part) {
-    if(!in.has_normals)
-      estimate_normals(part, k);
-    unoriented += orient_normals_mst(part, k);
-  };
-  Oriented_points all;
-  for(const std::vector<std::uint32_t>& part : parts)
-  {
-    if(part.size() < smallest_part)
-      continue;
-    Oriented_points p;
-    p.reserve(part.size());
-    for(std::uint32_t i : part)
-      p.push_back(pts[i]);
-    estimate_and_orient(p);
-    all.insert(all.end(), p.begin(), p.end());
-  }
-  pts.swap(all);
-  std::string what = in.has_normals
-                         ? "warning: the normals are not consistently oriented (" +
-                               std::to_string(std::lround(100 * conflicts)) +
-                               "% of neighbouring normals point to opposite sides); oriented them by MST"
-                         : std::string("estimated normals by jet fitting (18 neighbours) and oriented them by MST");
-  if(kept_parts > 1)
-    what += ", on each of the " + std::to_string(kept_parts) + " separate parts of the scan on its own";
-  if(unoriented)
-    what += " (" + std::to_string(unoriented) + " could not be oriented)";
-  messages.push_back(what);
-  if(strays)
-    messages.push_back("warning: dropped " + std::to_string(strays) + " isolated point" + (strays > 1 ? "s" : "") +
-                       " (" + std::to_string(stray_groups) + " group" + (stray_groups > 1 ? "s" : "") +
-                       " of fewer than " + std::to_string(smallest_part) + " points, no neighbour within " +
-                       format_number(link) + ")");
+  orient_by_parts(pts, in.has_normals, conflicts, name, messages);
   return messages;
 }
 

@@ -19,6 +19,7 @@
 #include <cstring>
 #include <iostream>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <sstream>
 #include <vector>
@@ -64,21 +65,11 @@ long long ascii_numbers(const std::string& line)
   return c;
 }
 
-/// The vertex element of a PLY file, checked and copied alone (header and data) for CGAL's reader.
-/// CGAL 5.5's reader has undefined behaviour on some malformed headers (a property before any element,
-/// integer coordinates), and parses every element: a face list announcing 2^32 entries makes it
-/// allocate gigabytes. Here the header is checked, the elements before the vertices are skipped, those
-/// after them are never read, and a file too short for what its header announces is refused.
-/// Sets `normals` when the vertices have nx; throws File_error.
-std::string vertex_only_ply(std::istream& in, const std::string& path, bool& normals)
+namespace {
+
+/// A PLY header as vertex_only_ply() reads it.
+struct Ply_header
 {
-  auto bad = [&](const std::string& why) { return File_error("cannot read '" + path + "': " + why); };
-  in.seekg(0, std::ios::end);
-  const std::streamoff file_size = in.tellg();
-  in.seekg(0);
-  std::string line;
-  if(!std::getline(in, line) || (line != "ply" && line != "ply\r"))
-    throw bad("not a PLY file (no 'ply' line)");
   struct Element
   {
     std::string name;
@@ -88,23 +79,73 @@ std::string vertex_only_ply(std::istream& in, const std::string& path, bool& nor
   };
   std::vector<Element> elements;
   std::string format_line;
-  bool binary = false, end = false;
-  int coordinates = 0;
-  normals = false;
-  const std::vector<std::pair<std::string, int>> types{{"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},
-                                                       {"short", 2}, {"ushort", 2},  {"int16", 2},  {"uint16", 2},
-                                                       {"int", 4},   {"uint", 4},    {"int32", 4},  {"uint32", 4},
-                                                       {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
-  auto type_size = [&](const std::string& t) {
-    for(const auto& x : types)
-      if(x.first == t)
-        return x.second;
-    return 0;
-  };
-  std::size_t line_number = 1; // the 'ply' line
+  bool binary = false, normals = false;
+  int coordinates = 0;         ///< bits 1, 2, 4: x, y, z seen in the vertex element
+  std::size_t vertex = 0;      ///< the vertex element's index
+  std::size_t line_number = 1; ///< of the last line read
+};
+
+/// The size in bytes of a PLY scalar type (0 if unknown).
+int ply_type_size(const std::string& t)
+{
+  static const std::vector<std::pair<std::string, int>> types{
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  for(const auto& x : types)
+    if(x.first == t)
+      return x.second;
+  return 0;
+}
+
+/// One 'property' line of a PLY header (after its keyword, in `ls`) added to the last element.
+void read_ply_property(std::istringstream& ls, const std::string& line, Ply_header& h,
+                       const std::function<File_error(const std::string&)>& bad)
+{
+  if(h.elements.empty())
+    throw bad("PLY property before any element");
+  Ply_header::Element& e = h.elements.back();
+  const bool vertex = e.name == "vertex";
+  e.properties += 1;
+  std::string type, name;
+  ls >> type;
+  if(type == "list")
+  {
+    std::string count_type, item_type;
+    ls >> count_type >> item_type >> name;
+    if(ply_type_size(count_type) == 0 || ply_type_size(item_type) == 0 || name.empty())
+      throw bad("malformed PLY property line '" + line + "'");
+    if(vertex)
+      throw bad("PLY list property in the vertex element is not supported");
+    e.bytes += ply_type_size(count_type);
+    e.lists = true;
+    e.lines.push_back("property list " + count_type + " " + item_type + " " + name);
+    return;
+  }
+  ls >> name;
+  if(ply_type_size(type) == 0 || name.empty())
+    throw bad("malformed PLY property line '" + line + "'");
+  if(vertex && (name == "x" || name == "y" || name == "z" || name == "nx" || name == "ny" || name == "nz"))
+  {
+    // CGAL's reader reads these as float or double only
+    if(type != "float" && type != "float32" && type != "double" && type != "float64")
+      throw bad("PLY vertex property '" + name + "' of type " + type + " (expected float or double)");
+    h.coordinates |= name == "x" ? 1 : name == "y" ? 2 : name == "z" ? 4 : 0;
+    h.normals = h.normals || name == "nx";
+  }
+  e.bytes += ply_type_size(type);
+  e.lines.push_back("property " + type + " " + name);
+}
+
+/// The header of a PLY file after its 'ply' line, up to 'end_header', checked.
+Ply_header read_ply_header(std::istream& in, const std::function<File_error(const std::string&)>& bad)
+{
+  Ply_header h;
+  bool end = false;
+  std::string line;
   for(int lines = 0; std::getline(in, line); ++lines)
   {
-    ++line_number;
+    ++h.line_number;
     if(lines > 10000)
       throw bad("PLY header too long");
     if(!line.empty() && line.back() == '\r')
@@ -127,8 +168,8 @@ std::string vertex_only_ply(std::istream& in, const std::string& path, bool& nor
         throw bad("unknown PLY format '" + f + "'");
       if(version != "1.0")
         throw bad("unknown PLY version '" + version + "'");
-      binary = f != "ascii";
-      format_line = "format " + f + " 1.0";
+      h.binary = f != "ascii";
+      h.format_line = "format " + f + " 1.0";
     }
     else if(w == "element")
     {
@@ -137,152 +178,156 @@ std::string vertex_only_ply(std::istream& in, const std::string& path, bool& nor
       if(name.empty() || count.empty() || count.find_first_not_of("0123456789") != std::string::npos ||
          count.size() > 12)
         throw bad("malformed PLY element line '" + line + "'");
-      for(const Element& e : elements)
+      for(const Ply_header::Element& e : h.elements)
         if(e.name == name)
           throw bad("two PLY elements named '" + name + "'");
-      elements.emplace_back();
-      elements.back().name = name;
-      elements.back().count = std::stod(count);
-      elements.back().lines.push_back("element " + name + " " + count);
+      h.elements.emplace_back();
+      h.elements.back().name = name;
+      h.elements.back().count = std::stod(count);
+      h.elements.back().lines.push_back("element " + name + " " + count);
     }
     else if(w == "property")
-    {
-      if(elements.empty())
-        throw bad("PLY property before any element");
-      Element& e = elements.back();
-      const bool vertex = e.name == "vertex";
-      e.properties += 1;
-      std::string type, name;
-      ls >> type;
-      if(type == "list")
-      {
-        std::string count_type, item_type;
-        ls >> count_type >> item_type >> name;
-        if(type_size(count_type) == 0 || type_size(item_type) == 0 || name.empty())
-          throw bad("malformed PLY property line '" + line + "'");
-        if(vertex)
-          throw bad("PLY list property in the vertex element is not supported");
-        e.bytes += type_size(count_type);
-        e.lists = true;
-        e.lines.push_back("property list " + count_type + " " + item_type + " " + name);
-      }
-      else
-      {
-        ls >> name;
-        if(type_size(type) == 0 || name.empty())
-          throw bad("malformed PLY property line '" + line + "'");
-        if(vertex && (name == "x" || name == "y" || name == "z" || name == "nx" || name == "ny" || name == "nz"))
-        {
-          // CGAL's reader reads these as float or double only
-          if(type != "float" && type != "float32" && type != "double" && type != "float64")
-            throw bad("PLY vertex property '" + name + "' of type " + type + " (expected float or double)");
-          coordinates |= name == "x" ? 1 : name == "y" ? 2 : name == "z" ? 4 : 0;
-          normals = normals || name == "nx";
-        }
-        e.bytes += type_size(type);
-        e.lines.push_back("property " + type + " " + name);
-      }
-    }
+      read_ply_property(ls, line, h, bad);
     else
       throw bad("unknown PLY header line '" + line + "'");
   }
-  if(format_line.empty() || !end)
+  if(h.format_line.empty() || !end)
     throw bad("incomplete PLY header");
-  std::size_t vertex = elements.size();
-  for(std::size_t k = 0; k < elements.size(); ++k)
-    if(elements[k].name == "vertex")
-      vertex = k;
-  if(vertex == elements.size())
+  h.vertex = h.elements.size();
+  for(std::size_t k = 0; k < h.elements.size(); ++k)
+    if(h.elements[k].name == "vertex")
+      h.vertex = k;
+  if(h.vertex == h.elements.size())
     throw bad("no vertex element in the PLY header");
-  if(coordinates != 7)
+  if(h.coordinates != 7)
     throw bad("the PLY vertex element has not got the properties x, y and z");
+  return h;
+}
+
+/// The lines of an ascii PLY element `k` read (and appended to `out` if it is the vertex element, each
+/// checked to hold one number per property).
+void copy_ascii_ply_element(std::istream& in, Ply_header& h, std::size_t k, std::string& out,
+                            const std::function<File_error(const std::string&)>& bad)
+{
+  const Ply_header::Element& e = h.elements[k];
+  const auto count = static_cast<std::size_t>(e.count);
+  std::string line;
+  std::size_t items = 0;
+  while(items < count && std::getline(in, line))
+  {
+    ++h.line_number;
+    if(line.find_first_not_of(" \t\r") == std::string::npos)
+      continue;
+    ++items;
+    if(k == h.vertex)
+    {
+      // each vertex line holds exactly one number per property: a line with one more or one fewer
+      // would shift every later vertex in CGAL's reader
+      const long long numbers = ascii_numbers(line);
+      if(numbers < 0)
+        throw bad("line " + std::to_string(h.line_number) + " holds a vertex value that is not a number");
+      if(numbers != static_cast<long long>(e.properties))
+        throw bad("line " + std::to_string(h.line_number) + " holds " + std::to_string(numbers) +
+                  " numbers where the header's vertex element has " +
+                  std::to_string(static_cast<long long>(e.properties)) + " properties");
+      out += line + "\n";
+    }
+  }
+  if(items < count)
+    throw bad("truncated PLY file (" + std::to_string(items) + " of " + std::to_string(count) + " " + e.name +
+              " lines)");
+}
+
+/// After a last vertex element, the file ends: more data means the header announces too few vertices.
+void check_nothing_after_ply_vertices(std::istream& in, Ply_header& h, std::streamoff file_size,
+                                      const std::function<File_error(const std::string&)>& bad)
+{
+  if(h.vertex + 1 != h.elements.size())
+    return;
+  const auto count = static_cast<std::size_t>(h.elements[h.vertex].count);
+  if(h.binary)
+  {
+    const std::streamoff at = in.tellg();
+    if(at >= 0 && file_size > at && double(file_size - at) >= h.elements[h.vertex].bytes)
+      throw bad("the file holds " + std::to_string(static_cast<long long>(file_size - at)) + " bytes after the " +
+                std::to_string(count) + " vertices its header announces");
+    return;
+  }
+  std::string line;
+  while(std::getline(in, line))
+  {
+    ++h.line_number;
+    if(line.find_first_not_of(" \t\r") != std::string::npos)
+      throw bad("line " + std::to_string(h.line_number) + " holds data after the " + std::to_string(count) +
+                " vertices the header announces");
+  }
+}
+
+} // namespace
+
+/// The vertex element of a PLY file, checked and copied alone (header and data) for CGAL's reader.
+/// CGAL 5.5's reader has undefined behaviour on some malformed headers (a property before any element,
+/// integer coordinates), and parses every element: a face list announcing 2^32 entries makes it
+/// allocate gigabytes. Here the header is checked, the elements before the vertices are skipped, those
+/// after them are never read, and a file too short for what its header announces is refused.
+/// Sets `normals` when the vertices have nx; throws File_error.
+std::string vertex_only_ply(std::istream& in, const std::string& path, bool& normals)
+{
+  const std::function<File_error(const std::string&)> bad = [&](const std::string& why) {
+    return File_error("cannot read '" + path + "': " + why);
+  };
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_size = in.tellg();
+  in.seekg(0);
+  std::string line;
+  normals = false;
+  if(!std::getline(in, line) || (line != "ply" && line != "ply\r"))
+    throw bad("not a PLY file (no 'ply' line)");
+  Ply_header h = read_ply_header(in, bad);
+  normals = h.normals;
+  const std::size_t vertex = h.vertex;
   // each item takes its bytes in binary, and at least two characters per property in ascii
   const double left = double(file_size - in.tellg());
   double least = 0;
   for(std::size_t k = 0; k <= vertex; ++k)
   {
-    const Element& e = elements[k];
+    const Ply_header::Element& e = h.elements[k];
     if(e.count > 0 && e.properties == 0)
       throw bad("a PLY element of " + std::to_string(static_cast<long long>(e.count)) + " items has no property");
-    least += e.count * (binary ? e.bytes : 2. * e.properties);
+    least += e.count * (h.binary ? e.bytes : 2. * e.properties);
   }
   if(file_size >= 0 && least > left)
     throw bad("truncated PLY file (its header announces " + std::to_string(static_cast<long long>(least)) +
               " bytes or more of data before the end of the vertices, " + std::to_string(static_cast<long long>(left)) +
               " follow)");
-  std::string out = "ply\n" + format_line + "\n";
-  for(const std::string& l : elements[vertex].lines)
+  std::string out = "ply\n" + h.format_line + "\n";
+  for(const std::string& l : h.elements[vertex].lines)
     out += l + "\n";
   out += "end_header\n";
   // skip the elements before the vertices, copy the vertices
   for(std::size_t k = 0; k <= vertex; ++k)
   {
-    const Element& e = elements[k];
-    const auto count = static_cast<std::size_t>(e.count);
-    if(binary)
+    const Ply_header::Element& e = h.elements[k];
+    if(!h.binary)
     {
-      if(e.lists)
-        throw bad("a PLY element with lists before the vertex element is not supported in binary files");
-      const std::size_t bytes = count * static_cast<std::size_t>(e.bytes);
-      if(k < vertex)
-        in.seekg(static_cast<std::streamoff>(bytes), std::ios::cur);
-      else
-      {
-        const std::size_t at = out.size();
-        out.resize(at + bytes);
-        in.read(&out[at], static_cast<std::streamsize>(bytes));
-      }
-      if(!in)
-        throw bad("truncated PLY file");
+      copy_ascii_ply_element(in, h, k, out, bad);
+      continue;
     }
+    if(e.lists)
+      throw bad("a PLY element with lists before the vertex element is not supported in binary files");
+    const std::size_t bytes = static_cast<std::size_t>(e.count) * static_cast<std::size_t>(e.bytes);
+    if(k < vertex)
+      in.seekg(static_cast<std::streamoff>(bytes), std::ios::cur);
     else
     {
-      std::size_t items = 0;
-      while(items < count && std::getline(in, line))
-      {
-        ++line_number;
-        if(line.find_first_not_of(" \t\r") == std::string::npos)
-          continue;
-        ++items;
-        if(k == vertex)
-        {
-          // each vertex line holds exactly one number per property: a line with one more or one fewer
-          // would shift every later vertex in CGAL's reader
-          const long long numbers = ascii_numbers(line);
-          if(numbers < 0)
-            throw bad("line " + std::to_string(line_number) + " holds a vertex value that is not a number");
-          if(numbers != static_cast<long long>(e.properties))
-            throw bad("line " + std::to_string(line_number) + " holds " + std::to_string(numbers) +
-                      " numbers where the header's vertex element has " +
-                      std::to_string(static_cast<long long>(e.properties)) + " properties");
-          out += line + "\n";
-        }
-      }
-      if(items < count)
-        throw bad("truncated PLY file (" + std::to_string(items) + " of " + std::to_string(count) + " " + e.name +
-                  " lines)");
+      const std::size_t at = out.size();
+      out.resize(at + bytes);
+      in.read(&out[at], static_cast<std::streamsize>(bytes));
     }
+    if(!in)
+      throw bad("truncated PLY file");
   }
-  // after a last vertex element, the file ends: more data means the header announces too few vertices
-  if(vertex + 1 == elements.size())
-  {
-    const auto count = static_cast<std::size_t>(elements[vertex].count);
-    if(binary)
-    {
-      const std::streamoff at = in.tellg();
-      if(at >= 0 && file_size > at && double(file_size - at) >= elements[vertex].bytes)
-        throw bad("the file holds " + std::to_string(static_cast<long long>(file_size - at)) + " bytes after the " +
-                  std::to_string(count) + " vertices its header announces");
-    }
-    else
-      while(std::getline(in, line))
-      {
-        ++line_number;
-        if(line.find_first_not_of(" \t\r") != std::string::npos)
-          throw bad("line " + std::to_string(line_number) + " holds data after the " + std::to_string(count) +
-                    " vertices the header announces");
-      }
-  }
+  check_nothing_after_ply_vertices(in, h, file_size, bad);
   return out;
 }
 

@@ -6,7 +6,7 @@
 #ifndef PSR_IO_H
 #define PSR_IO_H
 
-#include "psr/shapes.h"
+#include "psr/points.h"
 
 #include <iosfwd>
 #include <stdexcept>

@@ -54,8 +54,8 @@ template <typename F> void with_named_parameters(const Qsr_options& o, Report* r
   namespace PSRP = CGAL::Point_set_super_resolution::parameters;
   f(PSRP::patch_radius(o.patch_radius)
         .similarity_radius(o.similarity_radius)
-        .number_of_low_resolution_bins(o.lr_bins)
-        .number_of_super_resolution_bins(o.sr_bins)
+        .number_of_low_resolution_bins(o.lr_side)
+        .number_of_super_resolution_bins(o.sr_side)
         .maximum_number_of_similar_patches(o.max_similar)
         .robust(o.robust)
         .registration(o.registration)
@@ -63,7 +63,7 @@ template <typename F> void with_named_parameters(const Qsr_options& o, Report* r
         .number_of_threads(o.threads)
         .report(report)
         .evaluation_switches(o.evaluation)
-        .number_of_output_points(o.output_size)
+        .number_of_output_points(o.output_count)
         .callback(o.callback)
         .point_map(Position_map())
         .normal_map(Normal_map()));

@@ -7,7 +7,7 @@
 #ifndef PSR_QSR_H
 #define PSR_QSR_H
 
-#include "psr/shapes.h"
+#include "psr/points.h"
 
 #include <CGAL/Point_set_super_resolution/parameters.h>
 
@@ -21,10 +21,10 @@ struct Qsr_options
 {
   std::optional<double> patch_radius;      ///< patch_radius
   std::optional<double> similarity_radius; ///< similarity_radius
-  std::optional<unsigned int> lr_bins;     ///< number_of_low_resolution_bins
-  std::optional<unsigned int> sr_bins;     ///< number_of_super_resolution_bins
+  std::optional<unsigned int> lr_side;     ///< number_of_low_resolution_bins
+  std::optional<unsigned int> sr_side;     ///< number_of_super_resolution_bins
   unsigned int max_similar = 16;           ///< maximum_number_of_similar_patches
-  std::optional<std::size_t> output_size;  ///< number_of_output_points (absent: the natural density)
+  std::optional<std::size_t> output_count; ///< number_of_output_points (absent: the natural density)
   bool robust = true;                      ///< robust
   bool registration = true;                ///< registration
   bool merge_similar_samples = true;       ///< merge_similar_samples

@@ -8,7 +8,7 @@
 #ifndef PSR_SHAPES_H
 #define PSR_SHAPES_H
 
-#include <Eigen/Dense>
+#include "psr/points.h"
 
 #include <cstdint>
 #include <functional>
@@ -17,14 +17,6 @@
 #include <vector>
 
 namespace psr {
-
-typedef Eigen::Vector3d Vec3;
-
-struct Oriented_point
-{
-  Vec3 p, n;
-};
-typedef std::vector<Oriented_point> Oriented_points;
 
 /// A ground-truth surface: samples with oriented normals, and the exact distance to it.
 class Shape

@@ -128,6 +128,26 @@ struct Height_field
   {
     return bilinear_height(grid, height.data(), valid.data(), u, v, 1e-3, h);
   }
+
+  /// Bilinear interpolation at (u, v) and its gradient, where all four corners are valid.
+  bool interpolate_with_gradient(double u, double v, double& H, double& Hu, double& Hv) const
+  {
+    const Grid_geometry& g = grid;
+    const double fi = g.index(u), fj = g.index(v);
+    const int mside = g.side;
+    if(!(fi >= 0 && fj >= 0 && fi <= mside - 1 && fj <= mside - 1))
+      return false;
+    const int i0 = std::min(static_cast<int>(fi), mside - 2), j0 = std::min(static_cast<int>(fj), mside - 2);
+    const int k00 = i0 * mside + j0, k01 = k00 + 1, k10 = k00 + mside, k11 = k10 + 1;
+    if(!(valid[k00] && valid[k01] && valid[k10] && valid[k11]))
+      return false;
+    const double x = fi - i0, y = fj - j0;
+    const double h00 = height[k00], h01 = height[k01], h10 = height[k10], h11 = height[k11];
+    H = (1 - x) * (1 - y) * h00 + (1 - x) * y * h01 + x * (1 - y) * h10 + x * y * h11;
+    Hu = ((1 - y) * (h10 - h00) + y * (h11 - h01)) / g.bin_width;
+    Hv = ((1 - x) * (h01 - h00) + x * (h11 - h10)) / g.bin_width;
+    return true;
+  }
 };
 
 /// Weighted median of `values` (pairs value, weight); `values` is reordered.
@@ -228,6 +248,50 @@ void for_each_bin_within(const Grid_geometry& grid, double cutoff, const Weighte
   }
 }
 
+/// Where local_plane_height() starts: the robust location (or the weighted mean) of the heights of the
+/// samples `e[0, n)`, and whether they span the centre for a plane (enough effective samples, a spread of
+/// at least `min_spread` sigma^2 in every direction, the centre within 2 of their Mahalanobis distance).
+inline bool local_plane_start(const Local_sample* e, std::size_t n, double sigma, double min_spread, bool robust,
+                              Height_field_workspace& ws, double& location)
+{
+  double s0 = 0, s00 = 0, sh = 0, mu = 0, mv = 0;
+  for(std::size_t k = 0; k < n; ++k)
+  {
+    s0 += e[k].w;
+    s00 += double(e[k].w) * e[k].w;
+    sh += e[k].w * e[k].h;
+    mu += e[k].w * e[k].du;
+    mv += e[k].w * e[k].dv;
+  }
+  mu /= s0;
+  mv /= s0;
+  double cuu = 0, cuv = 0, cvv = 0;
+  for(std::size_t k = 0; k < n; ++k)
+  {
+    cuu += e[k].w * (e[k].du - mu) * (e[k].du - mu);
+    cuv += e[k].w * (e[k].du - mu) * (e[k].dv - mv);
+    cvv += e[k].w * (e[k].dv - mv) * (e[k].dv - mv);
+  }
+  cuu /= s0;
+  cuv /= s0;
+  cvv /= s0;
+  const double lmin = 0.5 * (cuu + cvv) - std::sqrt(0.25 * (cuu - cvv) * (cuu - cvv) + cuv * cuv);
+  // the centre as seen from the samples: an extrapolation far outside their spread is not trusted
+  const double det = cuu * cvv - cuv * cuv;
+  const double mahalanobis2 = det > 0 ? (cvv * mu * mu - 2 * cuv * mu * mv + cuu * mv * mv) / det : 1e300;
+  const bool planar = s0 * s0 >= 3. * s00 && lmin >= min_spread * sigma * sigma && mahalanobis2 <= 4.;
+  if(robust)
+  {
+    ws.bin_values.resize(n);
+    for(std::size_t k = 0; k < n; ++k)
+      ws.bin_values[k] = std::make_pair(e[k].h, e[k].w);
+    location = robust_location(ws.bin_values);
+  }
+  else
+    location = sh / s0;
+  return planar;
+}
+
 /// The height at the centre of the weighted least-squares plane `h = c + a du + b dv` of the samples `e[0, n)`
 /// (offsets from the centre, weights): see estimate_local_linear(). Where the samples do not span the
 /// centre (too few effective samples, a thin spread, or a centre far outside it), their robust location
@@ -241,45 +305,8 @@ inline double local_plane_height(const Local_sample* e, std::size_t n, double si
     ws.w[k] = e[k].w;
   // start: the robust location (or the mean) of the heights, flat
   double c = 0, a = 0, bb = 0;
-  {
-    double s0 = 0, s00 = 0, sh = 0, mu = 0, mv = 0;
-    for(std::size_t k = 0; k < n; ++k)
-    {
-      s0 += e[k].w;
-      s00 += double(e[k].w) * e[k].w;
-      sh += e[k].w * e[k].h;
-      mu += e[k].w * e[k].du;
-      mv += e[k].w * e[k].dv;
-    }
-    mu /= s0;
-    mv /= s0;
-    double cuu = 0, cuv = 0, cvv = 0;
-    for(std::size_t k = 0; k < n; ++k)
-    {
-      cuu += e[k].w * (e[k].du - mu) * (e[k].du - mu);
-      cuv += e[k].w * (e[k].du - mu) * (e[k].dv - mv);
-      cvv += e[k].w * (e[k].dv - mv) * (e[k].dv - mv);
-    }
-    cuu /= s0;
-    cuv /= s0;
-    cvv /= s0;
-    const double lmin = 0.5 * (cuu + cvv) - std::sqrt(0.25 * (cuu - cvv) * (cuu - cvv) + cuv * cuv);
-    // the centre as seen from the samples: an extrapolation far outside their spread is not trusted
-    const double det = cuu * cvv - cuv * cuv;
-    const double mahalanobis2 = det > 0 ? (cvv * mu * mu - 2 * cuv * mu * mv + cuu * mv * mv) / det : 1e300;
-    const bool planar = s0 * s0 >= 3. * s00 && lmin >= min_spread * sigma * sigma && mahalanobis2 <= 4.;
-    if(robust)
-    {
-      ws.bin_values.resize(n);
-      for(std::size_t k = 0; k < n; ++k)
-        ws.bin_values[k] = std::make_pair(e[k].h, e[k].w);
-      c = robust_location(ws.bin_values);
-    }
-    else
-      c = sh / s0;
-    if(!planar)
-      return c;
-  }
+  if(!local_plane_start(e, n, sigma, min_spread, robust, ws, c))
+    return c;
   const int iterations = robust ? 4 : 1;
   for(int it = 0; it < iterations; ++it)
   {

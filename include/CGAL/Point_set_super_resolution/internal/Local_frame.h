@@ -115,23 +115,12 @@ inline double quadric_residual(const Eigen::Matrix<double, 6, 1>& coef, const Ve
   return q.z() - (coef[0] * x * x + coef[1] * x * y + coef[2] * y * y + coef[3] * x + coef[4] * y + coef[5]);
 }
 
-/// Fits the quadric frame of a patch. `neighbors[0]` must be the patch's own point (the Monge fit is
-/// centred on the first point of its range); `normal` orients the result.
-/// When `robust` is set, the quadric is refitted by iteratively reweighted least squares on the L1
-/// cost (weights `1 / max(|residual|, eps)`, `eps = 1e-5 radius`), and the frame re-derived from it.
-/// `residual_rms`, when given, receives the RMS distance (along the fitted quadric's frame normal) of
-/// the points to the last quadric fitted (0 when the fit fails).
-inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec3& normal, double radius, bool robust,
-                                   double* residual_rms = nullptr)
+/// The frame of CGAL's Monge jet fit (degree 2) of `neighbors`, centred on `neighbors[0]`, in
+/// coordinates scaled by `1 / radius`, oriented by `normal`, with `k1 >= k2` and a right-handed frame;
+/// its status says whether it could be fitted.
+inline Local_frame monge_frame(const std::vector<Vec3>& neighbors, const Vec3& normal, double radius)
 {
-  if(residual_rms)
-    *residual_rms = 0;
   Local_frame frame;
-  if(neighbors.size() < 6)
-  {
-    frame.status = Fit_status::too_few_points;
-    return frame;
-  }
   // Centre and scale the points: Monge fitting is done in a frame at the first point anyway, but
   // working in units of the radius keeps the conditioning independent of the data's scale.
   const Vec3 c = neighbors[0];
@@ -174,8 +163,16 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
     return frame;
   }
   frame.status = Fit_status::stable;
+  return frame;
+}
 
-  // IRLS: refit in the frame (L1 when robust, plain least squares otherwise), twice re-centred.
+/// The quadric refitted in `frame` (L1 by IRLS when `robust`, 6 iterations; plain least squares
+/// otherwise), the frame re-derived from it and oriented like `normal`, twice re-centred. A refit that
+/// fails keeps the frame before it. `residual_rms`, when given, receives the RMS residual of the last
+/// quadric fitted.
+inline Local_frame refit_frame_on_quadric(Local_frame frame, const std::vector<Vec3>& neighbors, const Vec3& normal,
+                                          double radius, bool robust, double* residual_rms)
+{
   const int outer = 2, inner = robust ? 6 : 1;
   const double eps = 1e-5 * radius;
   std::vector<Vec3> local(neighbors.size());
@@ -223,6 +220,29 @@ inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec
     frame = refit;
   }
   return frame;
+}
+
+/// Fits the quadric frame of a patch. `neighbors[0]` must be the patch's own point (the Monge fit is
+/// centred on the first point of its range); `normal` orients the result.
+/// When `robust` is set, the quadric is refitted by iteratively reweighted least squares on the L1
+/// cost (weights `1 / max(|residual|, eps)`, `eps = 1e-5 radius`), and the frame re-derived from it.
+/// `residual_rms`, when given, receives the RMS distance (along the fitted quadric's frame normal) of
+/// the points to the last quadric fitted (0 when the fit fails).
+inline Local_frame fit_local_frame(const std::vector<Vec3>& neighbors, const Vec3& normal, double radius, bool robust,
+                                   double* residual_rms = nullptr)
+{
+  if(residual_rms)
+    *residual_rms = 0;
+  if(neighbors.size() < 6)
+  {
+    Local_frame frame;
+    frame.status = Fit_status::too_few_points;
+    return frame;
+  }
+  const Local_frame frame = monge_frame(neighbors, normal, radius);
+  if(frame.status != Fit_status::stable)
+    return frame;
+  return refit_frame_on_quadric(frame, neighbors, normal, radius, robust, residual_rms);
 }
 
 } // namespace internal

@@ -64,23 +64,6 @@ inline void refine_registration(const Patch_set& source, const Height_field& fie
   const double du0 = m.du, dv0 = m.dv, a0 = m.angle, max_angle = 0.35;
   double du = m.du, dv = m.dv, dh = m.dh, angle = m.angle;
   const double eps = 1e-3 * g.bin_width;
-  // height and gradient of the field at (u, v)
-  auto sample = [&](double u, double v, double& H, double& Hu, double& Hv) {
-    const double fi = g.index(u), fj = g.index(v);
-    const int mside = g.side;
-    if(!(fi >= 0 && fj >= 0 && fi <= mside - 1 && fj <= mside - 1))
-      return false;
-    const int i0 = std::min(static_cast<int>(fi), mside - 2), j0 = std::min(static_cast<int>(fj), mside - 2);
-    const int k00 = i0 * mside + j0, k01 = k00 + 1, k10 = k00 + mside, k11 = k10 + 1;
-    if(!(field.valid[k00] && field.valid[k01] && field.valid[k10] && field.valid[k11]))
-      return false;
-    const double x = fi - i0, y = fj - j0;
-    const double h00 = field.height[k00], h01 = field.height[k01], h10 = field.height[k10], h11 = field.height[k11];
-    H = (1 - x) * (1 - y) * h00 + (1 - x) * y * h01 + x * (1 - y) * h10 + x * y * h11;
-    Hu = ((1 - y) * (h10 - h00) + y * (h11 - h01)) / g.bin_width;
-    Hv = ((1 - x) * (h01 - h00) + x * (h11 - h10)) / g.bin_width;
-    return true;
-  };
   double q[5] = {m.quadric[0], m.quadric[1], m.quadric[2], m.quadric[3], m.quadric[4]};
   const double scale = 1. / (0.5 * g.side * g.bin_width); // (u, v) in units of the patch radius
   for(int it = 0; it < 8; ++it)
@@ -98,7 +81,7 @@ inline void refine_registration(const Patch_set& source, const Height_field& fie
       const double ru = sign * (c * p.u - s * p.v), rv = sign * (s * p.u + c * p.v);
       const double lu = ru + du, lv = rv + dv;
       double H, Hu, Hv;
-      if(!sample(lu, lv, H, Hu, Hv))
+      if(!field.interpolate_with_gradient(lu, lv, H, Hu, Hv))
         continue;
       const double x = lu * scale, y = lv * scale;
       const double corr = dh + q[0] * lu + q[1] * lv + q[2] * lu * lu + q[3] * lu * lv + q[4] * lv * lv;
@@ -233,39 +216,36 @@ inline double wave_noise_floor(double noise, double effective_samples, std::size
   return 10. * 2. * noise * std::log(double(std::max<std::size_t>(wave_vectors, 2))) / effective_samples;
 }
 
-/// The waves of a periodic detail in the samples of `kh`, found greedily (a matching pursuit): each is
-/// the peak of the tapered periodogram of what a quadratic polynomial and the waves found so far leave,
-/// between 1.8 and 8 `spacing`s of period, then all of them (amplitudes, wave vectors and chirps) and the
-/// polynomial are refined together by Levenberg-Marquardt on the samples' heights. A wave is kept when
-/// it leaves under 0.7 of the residual before it and its variance exceeds wave_noise_floor() of the
-/// samples' `noise` variance; at most `max_waves`. `extent` bounds the samples (the taper is a Gaussian
-/// of 0.6 of it). `steps[q]` is the set after the `q+1`-th wave and the residual variance it leaves (the
-/// sets are nested, each refined).
-inline void find_plane_waves(const Kernel_heights& kh, double extent, double spacing, int max_waves, double noise,
-                             std::vector<std::pair<std::vector<Plane_wave>, double>>& steps)
+/// The model of find_plane_waves() over the samples of `kh`: a quadratic polynomial in the coordinates
+/// scaled by `extent` plus waves, each with amplitudes a, b and a chirped phase (5 parameters), fitted to
+/// the heights with the weights `t` (the samples' weights tapered by a Gaussian of 0.6 `extent`).
+struct Plane_wave_model
 {
-  steps.clear();
-  const std::size_t n = kh.u.size();
-  if(n < 12 || !(spacing > 0) || !(extent > 0))
-    return;
-  const double pi = 3.14159265358979323846;
-  const std::size_t np0 = 6; // 1, u, v, u^2, uv, v^2
-  std::vector<double> t(n), y(n), r(n), sq(n);
-  const double st = 0.6 * extent, inv2 = 1. / (2. * st * st);
-  double sw = 0;
-  for(std::size_t j = 0; j < n; ++j)
-  {
-    t[j] = kh.w[j] * std::exp(-(kh.u[j] * kh.u[j] + kh.v[j] * kh.v[j]) * inv2);
-    sq[j] = std::sqrt(t[j]);
-    sw += t[j];
-    y[j] = kh.h[j];
-  }
-  if(!(sw > 0))
-    return;
+  static constexpr std::size_t np0 = 6; // 1, u, v, u^2, uv, v^2
+  const Kernel_heights& kh;
+  double extent;
+  std::size_t n;
+  std::vector<double> t, y, sq; ///< tapered weights, heights, square roots of the weights
+  double sw = 0;                ///< sum of the tapered weights
   std::vector<Plane_wave> waves;
-  // the weighted residuals of the model (polynomial, then amplitudes a, b and phase of each wave) and,
-  // when J is given, their Jacobian
-  auto residuals = [&](const Eigen::VectorXd& prm, Eigen::VectorXd& res, Eigen::MatrixXd* J) {
+
+  Plane_wave_model(const Kernel_heights& heights, double samples_extent)
+      : kh(heights), extent(samples_extent), n(heights.u.size()), t(n), y(n), sq(n)
+  {
+    const double st = 0.6 * extent, inv2 = 1. / (2. * st * st);
+    for(std::size_t j = 0; j < n; ++j)
+    {
+      t[j] = kh.w[j] * std::exp(-(kh.u[j] * kh.u[j] + kh.v[j] * kh.v[j]) * inv2);
+      sq[j] = std::sqrt(t[j]);
+      sw += t[j];
+      y[j] = kh.h[j];
+    }
+  }
+
+  /// the weighted residuals of the model (polynomial, then amplitudes a, b and phase of each wave) and,
+  /// when J is given, their Jacobian
+  void residuals(const Eigen::VectorXd& prm, Eigen::VectorXd& res, Eigen::MatrixXd* J) const
+  {
     const std::size_t nw = waves.size();
     res.resize(n);
     if(J)
@@ -302,9 +282,11 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
       }
       res[j] = sq[j] * (y[j] - m);
     }
-  };
-  // the linear parameters (polynomial and amplitudes) for the current phases
-  auto solve_linear = [&](Eigen::VectorXd& prm) {
+  }
+
+  /// the linear parameters (polynomial and amplitudes) for the current phases
+  void solve_linear(Eigen::VectorXd& prm) const
+  {
     Eigen::VectorXd res;
     Eigen::MatrixXd J;
     residuals(prm, res, &J);
@@ -322,74 +304,14 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
     const Eigen::VectorXd x = A.colPivHouseholderQr().solve(res);
     for(std::size_t i = 0; i < lin.size(); ++i)
       prm[lin[i]] += x[i];
-  };
-  Eigen::VectorXd prm = Eigen::VectorXd::Zero(np0);
-  solve_linear(prm);
-  Eigen::VectorXd res;
-  residuals(prm, res, nullptr);
-  double rss = res.squaredNorm();
-  for(std::size_t j = 0; j < n; ++j)
-    r[j] = res[j] / sq[j];
-  // the periodogram on a grid of the half plane of wave vectors, twice as fine as the window resolves
-  const double kmin = 2. * pi / (8. * spacing), kmax = 2. * pi / (1.8 * spacing);
-  const double dk = pi / (2. * extent);
-  const int nk = static_cast<int>(std::ceil(kmax / dk)), nx = 2 * nk + 1;
-  std::vector<std::complex<double>> F(nx * (nk + 1)), px(nx), py(nk + 1);
-  // the wave vectors of the band (once for all the waves), and their count for the noise floor
-  std::vector<std::uint8_t> in_band(nx * (nk + 1), 0);
-  std::size_t wave_vectors = 0;
-  for(int b = 0; b <= nk; ++b)
-    for(int a = 0; a < nx; ++a)
-    {
-      const double ka = (a - nk) * dk, kb = b * dk, k = std::sqrt(ka * ka + kb * kb);
-      in_band[b * nx + a] = !(k < kmin || k > kmax || (b == 0 && a < nk));
-      wave_vectors += in_band[b * nx + a];
-    }
-  double sum_t2 = 0;
-  for(std::size_t j = 0; j < n; ++j)
-    sum_t2 += t[j] * t[j];
-  const double noise_floor = wave_noise_floor(noise, sw * sw / sum_t2, wave_vectors);
-  for(int q = 0; q < max_waves; ++q)
+  }
+
+  /// Levenberg-Marquardt on all the parameters from `prm`, at most 8 steps; `res` gets the residuals of
+  /// the result; returns their squared norm
+  double refine(Eigen::VectorXd& prm, Eigen::VectorXd& res) const
   {
-    std::fill(F.begin(), F.end(), std::complex<double>(0, 0));
-    for(std::size_t j = 0; j < n; ++j)
-    {
-      const std::complex<double> ex(std::cos(dk * kh.u[j]), -std::sin(dk * kh.u[j]));
-      const std::complex<double> ey(std::cos(dk * kh.v[j]), -std::sin(dk * kh.v[j]));
-      px[nk] = t[j] * r[j];
-      for(int i = 1; i <= nk; ++i)
-      {
-        px[nk + i] = px[nk + i - 1] * ex;
-        px[nk - i] = px[nk - i + 1] * std::conj(ex);
-      }
-      py[0] = 1;
-      for(int i = 1; i <= nk; ++i)
-        py[i] = py[i - 1] * ey;
-      for(int b = 0; b <= nk; ++b)
-        for(int a = 0; a < nx; ++a)
-          F[b * nx + a] += px[a] * py[b];
-    }
-    double best = -1, ba = 0, bb = 0;
-    for(int b = 0; b <= nk; ++b)
-      for(int a = 0; a < nx; ++a)
-        if(in_band[b * nx + a] && std::norm(F[b * nx + a]) > best)
-        {
-          best = std::norm(F[b * nx + a]);
-          ba = (a - nk) * dk;
-          bb = b * dk;
-        }
-    if(!(best > 0))
-      break;
-    Eigen::VectorXd next(np0 + 7 * (waves.size() + 1));
-    next.head(prm.size()) = prm;
-    next.tail(7).setZero();
-    next[prm.size() + 2] = ba;
-    next[prm.size() + 3] = bb;
-    waves.emplace_back();
-    solve_linear(next);
-    // Levenberg-Marquardt on all the parameters
     Eigen::MatrixXd J;
-    residuals(next, res, &J);
+    residuals(prm, res, &J);
     double cost = res.squaredNorm(), lambda = 1e-3;
     for(int it = 0; it < 8; ++it)
     {
@@ -401,7 +323,7 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
         Eigen::MatrixXd M = JtJ;
         for(Eigen::Index i = 0; i < M.rows(); ++i)
           M(i, i) += lambda * JtJ(i, i) + 1e-12 * (JtJ(i, i) + 1.);
-        const Eigen::VectorXd trial = next + M.ldlt().solve(g);
+        const Eigen::VectorXd trial = prm + M.ldlt().solve(g);
         Eigen::VectorXd r2;
         residuals(trial, r2, nullptr);
         const double c2 = r2.squaredNorm();
@@ -410,9 +332,9 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
           improved = true;
           lambda = std::max(1e-7, 0.3 * lambda);
           const bool converged = cost - c2 < 1e-8 * cost;
-          next = trial;
+          prm = trial;
           cost = c2;
-          residuals(next, res, &J);
+          residuals(prm, res, &J);
           if(converged)
             it = 8;
         }
@@ -422,6 +344,129 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
       if(!improved)
         break;
     }
+    return cost;
+  }
+};
+
+/// The tapered periodogram of find_plane_waves() on a grid of the half plane of wave vectors, twice as
+/// fine as a window of `extent` resolves, over the band of periods from 1.8 to 8 `spacing`s.
+class Wave_periodogram
+{
+public:
+  Wave_periodogram(double spacing, double extent)
+  {
+    const double pi = 3.14159265358979323846;
+    const double kmin = 2. * pi / (8. * spacing), kmax = 2. * pi / (1.8 * spacing);
+    m_dk = pi / (2. * extent);
+    m_nk = static_cast<int>(std::ceil(kmax / m_dk));
+    m_nx = 2 * m_nk + 1;
+    m_F.resize(m_nx * (m_nk + 1));
+    m_px.resize(m_nx);
+    m_py.resize(m_nk + 1);
+    // the wave vectors of the band (once for all the waves), and their count for the noise floor
+    m_in_band.assign(m_nx * (m_nk + 1), 0);
+    for(int b = 0; b <= m_nk; ++b)
+      for(int a = 0; a < m_nx; ++a)
+      {
+        const double ka = (a - m_nk) * m_dk, kb = b * m_dk, k = std::sqrt(ka * ka + kb * kb);
+        m_in_band[b * m_nx + a] = !(k < kmin || k > kmax || (b == 0 && a < m_nk));
+        m_wave_vectors += m_in_band[b * m_nx + a];
+      }
+  }
+  std::size_t wave_vectors() const { return m_wave_vectors; }
+
+  /// the wave vector (ka, kb) of the band where the periodogram of the residuals `r` (weights `t`, at the
+  /// samples of `kh`) peaks; false if it is zero everywhere
+  bool peak(const Kernel_heights& kh, const std::vector<double>& t, const std::vector<double>& r, double& ka,
+            double& kb)
+  {
+    const int nk = m_nk, nx = m_nx;
+    const double dk = m_dk;
+    std::fill(m_F.begin(), m_F.end(), std::complex<double>(0, 0));
+    for(std::size_t j = 0; j < kh.u.size(); ++j)
+    {
+      const std::complex<double> ex(std::cos(dk * kh.u[j]), -std::sin(dk * kh.u[j]));
+      const std::complex<double> ey(std::cos(dk * kh.v[j]), -std::sin(dk * kh.v[j]));
+      m_px[nk] = t[j] * r[j];
+      for(int i = 1; i <= nk; ++i)
+      {
+        m_px[nk + i] = m_px[nk + i - 1] * ex;
+        m_px[nk - i] = m_px[nk - i + 1] * std::conj(ex);
+      }
+      m_py[0] = 1;
+      for(int i = 1; i <= nk; ++i)
+        m_py[i] = m_py[i - 1] * ey;
+      for(int b = 0; b <= nk; ++b)
+        for(int a = 0; a < nx; ++a)
+          m_F[b * nx + a] += m_px[a] * m_py[b];
+    }
+    double best = -1;
+    ka = kb = 0;
+    for(int b = 0; b <= nk; ++b)
+      for(int a = 0; a < nx; ++a)
+        if(m_in_band[b * nx + a] && std::norm(m_F[b * nx + a]) > best)
+        {
+          best = std::norm(m_F[b * nx + a]);
+          ka = (a - nk) * dk;
+          kb = b * dk;
+        }
+    return best > 0;
+  }
+
+private:
+  double m_dk = 0;
+  int m_nk = 0, m_nx = 0;
+  std::vector<std::complex<double>> m_F, m_px, m_py;
+  std::vector<std::uint8_t> m_in_band;
+  std::size_t m_wave_vectors = 0;
+};
+
+/// The waves of a periodic detail in the samples of `kh`, found greedily (a matching pursuit): each is
+/// the peak of the tapered periodogram of what a quadratic polynomial and the waves found so far leave,
+/// between 1.8 and 8 `spacing`s of period, then all of them (amplitudes, wave vectors and chirps) and the
+/// polynomial are refined together by Levenberg-Marquardt on the samples' heights. A wave is kept when
+/// it leaves under 0.7 of the residual before it and its variance exceeds wave_noise_floor() of the
+/// samples' `noise` variance; at most `max_waves`. `extent` bounds the samples (the taper is a Gaussian
+/// of 0.6 of it). `steps[q]` is the set after the `q+1`-th wave and the residual variance it leaves (the
+/// sets are nested, each refined).
+inline void find_plane_waves(const Kernel_heights& kh, double extent, double spacing, int max_waves, double noise,
+                             std::vector<std::pair<std::vector<Plane_wave>, double>>& steps)
+{
+  steps.clear();
+  const std::size_t n = kh.u.size();
+  if(n < 12 || !(spacing > 0) || !(extent > 0))
+    return;
+  constexpr std::size_t np0 = Plane_wave_model::np0;
+  Plane_wave_model model(kh, extent);
+  if(!(model.sw > 0))
+    return;
+  Eigen::VectorXd prm = Eigen::VectorXd::Zero(np0);
+  model.solve_linear(prm);
+  Eigen::VectorXd res;
+  model.residuals(prm, res, nullptr);
+  double rss = res.squaredNorm();
+  std::vector<double> r(n);
+  for(std::size_t j = 0; j < n; ++j)
+    r[j] = res[j] / model.sq[j];
+  Wave_periodogram periodogram(spacing, extent);
+  double sum_t2 = 0;
+  for(std::size_t j = 0; j < n; ++j)
+    sum_t2 += model.t[j] * model.t[j];
+  const double noise_floor = wave_noise_floor(noise, model.sw * model.sw / sum_t2, periodogram.wave_vectors());
+  std::vector<Plane_wave>& waves = model.waves;
+  for(int q = 0; q < max_waves; ++q)
+  {
+    double ba = 0, bb = 0;
+    if(!periodogram.peak(kh, model.t, r, ba, bb))
+      break;
+    Eigen::VectorXd next(np0 + 7 * (waves.size() + 1));
+    next.head(prm.size()) = prm;
+    next.tail(7).setZero();
+    next[prm.size() + 2] = ba;
+    next[prm.size() + 3] = bb;
+    waves.emplace_back();
+    model.solve_linear(next);
+    const double cost = model.refine(next, res);
     for(std::size_t k = 0; k < waves.size(); ++k)
     {
       const std::size_t o = np0 + 7 * k;
@@ -434,8 +479,8 @@ inline void find_plane_waves(const Kernel_heights& kh, double extent, double spa
     prm = next;
     rss = cost;
     for(std::size_t j = 0; j < n; ++j)
-      r[j] = res[j] / sq[j];
-    steps.emplace_back(waves, rss / sw);
+      r[j] = res[j] / model.sq[j];
+    steps.emplace_back(waves, rss / model.sw);
   }
 }
 
@@ -498,6 +543,83 @@ inline std::size_t choose_waves(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>&
     kh.wave_cosines(); // of the chosen set, whose factorisation llt holds
   kh.solve(llt, false);
   return chosen;
+}
+
+/// Outliers in the kernel fit `kh` (factorised in `llt`, solved): a sample whose residual is over 3
+/// times the scaled median absolute residual is down-weighted in proportion (a few reweighted fits);
+/// clean samples keep their weights. False if a refit fails.
+inline bool reweigh_kernel_outliers(Kernel_heights& kh, Eigen::LLT<Eigen::MatrixXd>& llt)
+{
+  std::vector<double> r(kh.u.size()), a(kh.u.size());
+  const std::vector<double> w0 = kh.w;
+  std::vector<double> reweighted(w0.size());
+  for(int it = 0; it < 3; ++it)
+  {
+    for(std::size_t k = 0; k < r.size(); ++k)
+      a[k] = r[k] = std::abs(kh.nugget / kh.w[k] * kh.alpha[k]); // the fit's residual at sample k
+    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+    const double delta = 3. * 1.4826 * a[a.size() / 2];
+    bool changed = false;
+    for(std::size_t k = 0; k < r.size(); ++k)
+    {
+      reweighted[k] = r[k] > delta && delta > 0 ? w0[k] * delta / r[k] : w0[k];
+      changed = changed || std::abs(reweighted[k] - kh.w[k]) > 1e-3 * w0[k];
+    }
+    if(!changed)
+      break;
+    if(!kh.reweigh(llt, reweighted) || !kh.solve(llt, false))
+      return false;
+  }
+  return true;
+}
+
+/// Whether the kernel fit `kh` over its prior mean predicts the samples within half `radius` better
+/// than without it (leave-one-out, closed form); `kh` is left solved with the prior where it is.
+inline bool kernel_prior_predicts_better(Kernel_heights& kh, const Eigen::LLT<Eigen::MatrixXd>& llt, double radius)
+{
+  bool use_prior = false;
+  const Eigen::VectorXd d = inverse_diagonal(llt, kh.u.size(), kh.loo_first);
+  std::size_t c0 = 0, c1 = 0;
+  const double e0 = kh.loo_error(d, 0.5 * radius, c0);
+  if(kh.solve(llt, true))
+  {
+    const double e1 = kh.loo_error(d, 0.5 * radius, c1);
+    use_prior = c1 > 0 && e1 < e0;
+  }
+  if(!use_prior)
+    kh.solve(llt, false);
+  return use_prior;
+}
+
+/// The bins of `out` (its grid set) from the solved kernel fit `kh` (plus `prior` where `use_prior`):
+/// a bin is fitted within 2 bins or 1.5 input `spacing`s of a sample. Within 2 bins only, the fine
+/// grid of 13 bins (0.4 spacings each) left holes in the field wherever a sampling gap was wider than
+/// 0.8 spacings, and the projection then fell back on flat bilinear steps there (a sinusoid-cylinder of
+/// 10,000 points at 0.01% noise: 0.000405 -> 0.000281 with bicubic_height(), coverage 6% better;
+/// doc/results.md, session 13).
+inline void write_kernel_field(const Kernel_heights& kh, double spacing, bool use_prior, const Height_field& prior,
+                               std::vector<double>& heights, Height_field& out)
+{
+  const Grid_geometry& grid = out.grid;
+  const double support = std::max(2. * grid.bin_width, 1.5 * spacing);
+  const double support2 = support * support;
+  const bool gridded = kh.grid_heights(grid.side, grid.bin_width, heights);
+  for(int a = 0; a < grid.side; ++a)
+    for(int b = 0; b < grid.side; ++b)
+    {
+      const double u = grid.centre(a), v = grid.centre(b);
+      double d2 = std::numeric_limits<double>::infinity();
+      for(std::size_t k = 0; k < kh.u.size(); ++k)
+        d2 = std::min(d2, (kh.u[k] - u) * (kh.u[k] - u) + (kh.v[k] - v) * (kh.v[k] - v));
+      if(d2 > support2)
+        continue;
+      double H = 0;
+      if(use_prior && !prior.interpolate(u, v, H))
+        continue;
+      const int bin = a * grid.side + b;
+      out.valid[bin] = 1;
+      out.height[bin] = static_cast<float>(H + (gridded ? heights[bin] + kh.wave_height(u, v) : kh(u, v)));
+    }
 }
 
 /// What kernel_field() measures of its own fit when asked: the sum of the squared leave-one-out
@@ -569,72 +691,12 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
     *used = Kernel_anisotropy{ratio, kh.aspect, kh.gu, kh.gv};
   if(kp.waves && kp.spacing > 0 && ratio > 0.15)
     choose_waves(kh, llt, radius, extent, kp.spacing);
-  if(robust)
-  {
-    // outliers: a sample whose residual is over 3 times the scaled median absolute residual is
-    // down-weighted in proportion (a few reweighted fits); clean samples keep their weights
-    std::vector<double> r(kh.u.size()), a(kh.u.size());
-    const std::vector<double> w0 = kh.w;
-    std::vector<double> reweighted(w0.size());
-    for(int it = 0; it < 3; ++it)
-    {
-      for(std::size_t k = 0; k < r.size(); ++k)
-        a[k] = r[k] = std::abs(kh.nugget / kh.w[k] * kh.alpha[k]); // the fit's residual at sample k
-      std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-      const double delta = 3. * 1.4826 * a[a.size() / 2];
-      bool changed = false;
-      for(std::size_t k = 0; k < r.size(); ++k)
-      {
-        reweighted[k] = r[k] > delta && delta > 0 ? w0[k] * delta / r[k] : w0[k];
-        changed = changed || std::abs(reweighted[k] - kh.w[k]) > 1e-3 * w0[k];
-      }
-      if(!changed)
-        break;
-      if(!kh.reweigh(llt, reweighted) || !kh.solve(llt, false))
-        return false;
-    }
-  }
-  bool use_prior = false;
-  if(has_prior)
-  {
-    const Eigen::VectorXd d = inverse_diagonal(llt, kh.u.size(), kh.loo_first);
-    std::size_t c0 = 0, c1 = 0;
-    const double e0 = kh.loo_error(d, 0.5 * radius, c0);
-    if(kh.solve(llt, true))
-    {
-      const double e1 = kh.loo_error(d, 0.5 * radius, c1);
-      use_prior = c1 > 0 && e1 < e0;
-    }
-    if(!use_prior)
-      kh.solve(llt, false);
-  }
+  if(robust && !reweigh_kernel_outliers(kh, llt))
+    return false;
+  const bool use_prior = has_prior && kernel_prior_predicts_better(kh, llt, radius);
   if(check)
     check->error = kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), radius, check->count);
-  // a bin is fitted within 2 bins or 1.5 input spacings of a sample: within 2 bins only, the fine
-  // grid of 13 bins (0.4 spacings each) left holes in the field wherever a sampling gap was wider than
-  // 0.8 spacings, and the projection then fell back on flat bilinear steps there (a sinusoid-cylinder of
-  // 10,000 points at 0.01% noise: 0.000405 -> 0.000281 with bicubic_height(), coverage 6% better;
-  // doc/results.md, session 13)
-  const double support = std::max(2. * grid.bin_width, 1.5 * kp.spacing);
-  const double support2 = support * support;
-  std::vector<double>& heights = ws.grid_heights;
-  const bool gridded = kh.grid_heights(grid.side, grid.bin_width, heights);
-  for(int a = 0; a < grid.side; ++a)
-    for(int b = 0; b < grid.side; ++b)
-    {
-      const double u = grid.centre(a), v = grid.centre(b);
-      double d2 = std::numeric_limits<double>::infinity();
-      for(std::size_t k = 0; k < kh.u.size(); ++k)
-        d2 = std::min(d2, (kh.u[k] - u) * (kh.u[k] - u) + (kh.v[k] - v) * (kh.v[k] - v));
-      if(d2 > support2)
-        continue;
-      double H = 0;
-      if(use_prior && !prior.interpolate(u, v, H))
-        continue;
-      const int bin = a * grid.side + b;
-      out.valid[bin] = 1;
-      out.height[bin] = static_cast<float>(H + (gridded ? heights[bin] + kh.wave_height(u, v) : kh(u, v)));
-    }
+  write_kernel_field(kh, kp.spacing, use_prior, prior, ws.grid_heights, out);
   return use_prior;
 }
 

@@ -686,10 +686,10 @@ private:
     progress.begin_stage(0.75, 0.2);
     d_sr = surface.grid.bin_width;
     const double natural = area / (d_sr * d_sr); // one point per fine bin
-    target = s.output_count > 0 ? s.output_count : static_cast<std::size_t>(std::lround(natural));
+    output_count = s.output_count > 0 ? s.output_count : static_cast<std::size_t>(std::lround(natural));
     // about three candidates per output point, as dense everywhere: a jittered grid over each input
     // point's restricted Voronoi cell
-    const double candidate_spacing = std::sqrt(area / (3. * double(std::max<std::size_t>(target, 1))));
+    const double candidate_spacing = std::sqrt(area / (3. * double(std::max<std::size_t>(output_count, 1))));
     std::vector<std::vector<Vec3>> cand_p(n), cand_n(n);
     std::vector<std::uint8_t> kept_input(n, 0);
     {
@@ -772,14 +772,14 @@ private:
     {
       report.resampling_method = "CGAL::poisson_eliminate";
 #ifdef CGAL_PSR_HAS_CGAL_POISSON_ELIMINATE
-      kept = eliminate_samples_with_cgal(cp, target, area); // cannot be cancelled while it runs
+      kept = eliminate_samples_with_cgal(cp, output_count, area); // cannot be cancelled while it runs
       progress.report(1.);
 #endif
     }
     else
     {
       report.resampling_method = "sample elimination to a count";
-      kept = eliminate_samples(cp, target, area, 0., threads, &progress);
+      kept = eliminate_samples(cp, output_count, area, 0., threads, &progress);
     }
     if(progress.cancelled())
       return false;
@@ -821,21 +821,15 @@ private:
   std::vector<std::vector<Match>> matches; ///< each patch's similar patches (stage 3, freed after stage 4)
   Super_resolved_surface surface;          ///< stage 4 (and 4b)
   double d_sr = 0;                         ///< the fine bins' width
-  std::size_t target = 0;                  ///< the output's size
+  std::size_t output_count = 0;            ///< the output's size
   std::vector<Vec3> cp, cn;                ///< the candidates and their normals (stage 5)
 };
 
-/// The pipeline on one scan: drops the points with non-finite coordinates or normals, or zero normals,
-/// resolves the thread count, runs the stages (with `parameters_only`, those that choose the parameters,
-/// and writes no output). Settings with 0 take their automatic values.
-/// Returns false when the callback cancelled the run (`report.cancelled` is then set).
-inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
-                          const std::function<bool(double)>& callback, Super_resolution_report& report,
-                          std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals, bool parameters_only = false)
+/// The points of `points` kept in `pts` (and their normals, normalised, in `nrm`): those with finite
+/// coordinates and finite, non-zero normals. Returns the number dropped.
+inline std::size_t keep_finite_points(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                      std::vector<Vec3>& pts, std::vector<Vec3>& nrm)
 {
-  if(s.threads == 0)
-    s.threads = available_threads();
-  std::vector<Vec3> pts, nrm;
   pts.reserve(points.size());
   nrm.reserve(points.size());
   std::size_t dropped = 0;
@@ -850,39 +844,93 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
     pts.push_back(points[i]);
     nrm.push_back(normals[i] / len);
   }
-  // exact duplicates carry no information and would halve the average spacing: keep the first of each
+  return dropped;
+}
+
+/// Exact duplicates carry no information and would halve the average spacing: keeps the first of each
+/// (in place, in order); returns the number removed.
+inline std::size_t remove_exact_duplicates(std::vector<Vec3>& pts, std::vector<Vec3>& nrm)
+{
   std::size_t duplicates = 0;
-  {
-    std::vector<std::uint32_t> order(pts.size());
-    for(std::size_t i = 0; i < order.size(); ++i)
-      order[i] = static_cast<std::uint32_t>(i);
-    auto less = [&](std::uint32_t a, std::uint32_t b) {
-      const Vec3 &p = pts[a], &q = pts[b];
-      return p.x() < q.x() ||
-             (p.x() == q.x() && (p.y() < q.y() || (p.y() == q.y() && (p.z() < q.z() || (p.z() == q.z() && a < b)))));
-    };
-    std::sort(order.begin(), order.end(), less);
-    std::vector<std::uint8_t> keep(pts.size(), 1);
-    for(std::size_t k = 1; k < order.size(); ++k)
-      if(pts[order[k]] == pts[order[k - 1]])
-      {
-        keep[order[k]] = 0;
-        ++duplicates;
-      }
-    if(duplicates > 0)
+  std::vector<std::uint32_t> order(pts.size());
+  for(std::size_t i = 0; i < order.size(); ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  auto less = [&](std::uint32_t a, std::uint32_t b) {
+    const Vec3 &p = pts[a], &q = pts[b];
+    return p.x() < q.x() ||
+           (p.x() == q.x() && (p.y() < q.y() || (p.y() == q.y() && (p.z() < q.z() || (p.z() == q.z() && a < b)))));
+  };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<std::uint8_t> keep(pts.size(), 1);
+  for(std::size_t k = 1; k < order.size(); ++k)
+    if(pts[order[k]] == pts[order[k - 1]])
     {
-      std::size_t w = 0;
-      for(std::size_t i = 0; i < pts.size(); ++i)
-        if(keep[i])
-        {
-          pts[w] = pts[i];
-          nrm[w] = nrm[i];
-          ++w;
-        }
-      pts.resize(w);
-      nrm.resize(w);
+      keep[order[k]] = 0;
+      ++duplicates;
     }
+  if(duplicates > 0)
+  {
+    std::size_t w = 0;
+    for(std::size_t i = 0; i < pts.size(); ++i)
+      if(keep[i])
+      {
+        pts[w] = pts[i];
+        nrm[w] = nrm[i];
+        ++w;
+      }
+    pts.resize(w);
+    nrm.resize(w);
   }
+  return duplicates;
+}
+
+/// The run made again without the merge and its wider patches, after the merge's first pass made the
+/// own samples' leave-one-out error larger in total (`refused`: merged and alone): its similar patches
+/// are look-alikes (CGAL's blobby.off with the mesh texture: 0.00205 with the merge, 0.00167 without;
+/// doc/results.md, session 41). Its progress continues from where the refused run stopped; the report
+/// is the new run's, with the refused run's stage times and the reason. Returns whether it finished.
+inline bool run_without_the_merge(const std::vector<Vec3>& pts, const std::vector<Vec3>& nrm, const Settings& s,
+                                  const std::function<bool(double)>& callback, Progress& progress,
+                                  const std::pair<double, double>& refused, Super_resolution_report& report,
+                                  std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
+{
+  const double from = progress.stage_start() + progress.stage_width();
+  Progress again([&](double f) { return !callback || callback(from + (1. - from) * f); });
+  Settings without = s;
+  without.merge_similar_samples = false;
+  const Super_resolution_report first = report;
+  report = Super_resolution_report();
+  report.number_of_input_points = first.number_of_input_points;
+  report.number_of_dropped_points = first.number_of_dropped_points;
+  report.number_of_duplicate_points = first.number_of_duplicate_points;
+  for(const auto& t : first.stage_seconds)
+    report.stage_seconds.emplace_back("refused merge run: " + t.first, t.second);
+  Pipeline pipeline(pts, nrm, without, again, report);
+  const bool done = pipeline.run(out_points, out_normals);
+  report.estimated_memory_bytes = std::max(report.estimated_memory_bytes, first.estimated_memory_bytes);
+  for(auto& r : report.parameter_reasons)
+    if(r.first == std::string("merge_similar_samples"))
+      r.second = "off: in a first run the similar patches' samples predicted the patches' own samples "
+                 "worse than the own samples alone (leave-one-out, " +
+                 significant(refused.second) + " against " + significant(refused.first) + "): look-alikes, not copies";
+  if(again.cancelled())
+    progress.cancel();
+  return done;
+}
+
+/// The pipeline on one scan: drops the points with non-finite coordinates or normals, or zero normals,
+/// resolves the thread count, runs the stages (with `parameters_only`, those that choose the parameters,
+/// and writes no output). Settings with 0 take their automatic values.
+/// Returns false when the callback cancelled the run (`report.cancelled` is then set).
+inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
+                          const std::function<bool(double)>& callback, Super_resolution_report& report,
+                          std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals, bool parameters_only = false)
+{
+  if(s.threads == 0)
+    s.threads = available_threads();
+  std::vector<Vec3> pts, nrm;
+  const std::size_t dropped = keep_finite_points(points, normals, pts, nrm);
+  const std::size_t duplicates = remove_exact_duplicates(pts, nrm);
   report = Super_resolution_report();
   report.number_of_input_points = points.size();
   report.number_of_dropped_points = dropped;
@@ -900,34 +948,7 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
       refused = pipeline.refused_merge();
     }
     if(refused && !progress.cancelled())
-    {
-      // The merge's first pass made the own samples' leave-one-out error larger in total: its similar
-      // patches are look-alikes, and the run is made again without the merge and its wider patches, its
-      // progress from where the refused one stopped (CGAL's blobby.off with the mesh texture: 0.00205
-      // with the merge, 0.00167 without; doc/results.md, session 41).
-      const double from = progress.stage_start() + progress.stage_width();
-      Progress again([&](double f) { return !callback || callback(from + (1. - from) * f); });
-      Settings without = s;
-      without.merge_similar_samples = false;
-      const Super_resolution_report first = report;
-      report = Super_resolution_report();
-      report.number_of_input_points = first.number_of_input_points;
-      report.number_of_dropped_points = first.number_of_dropped_points;
-      report.number_of_duplicate_points = first.number_of_duplicate_points;
-      for(const auto& t : first.stage_seconds)
-        report.stage_seconds.emplace_back("refused merge run: " + t.first, t.second);
-      Pipeline pipeline(pts, nrm, without, again, report);
-      done = pipeline.run(out_points, out_normals);
-      report.estimated_memory_bytes = std::max(report.estimated_memory_bytes, first.estimated_memory_bytes);
-      for(auto& r : report.parameter_reasons)
-        if(r.first == std::string("merge_similar_samples"))
-          r.second = "off: in a first run the similar patches' samples predicted the patches' own samples "
-                     "worse than the own samples alone (leave-one-out, " +
-                     significant(refused->second) + " against " + significant(refused->first) +
-                     "): look-alikes, not copies";
-      if(again.cancelled())
-        progress.cancel();
-    }
+      done = run_without_the_merge(pts, nrm, s, callback, progress, *refused, report, out_points, out_normals);
   }
   catch(const std::bad_alloc&)
   {

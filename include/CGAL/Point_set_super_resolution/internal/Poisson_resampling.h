@@ -81,58 +81,23 @@ std::vector<std::uint32_t> eliminate_in_stages(const std::vector<Vec3>& points, 
   return kept;
 }
 
-/// Returns the indices (increasing) of the samples of `points` that are kept.
-/// If `target_count` > 0, exactly min(target_count, points.size()) samples are kept, with Yuksel's
-/// r_max computed from `area`; otherwise samples are eliminated until no two kept samples are closer
-/// than `min_distance`. The neighbour lists are built on `threads` threads (the result does not depend
-/// on it). When `progress` is given and cancelled, returns an empty vector within a few milliseconds.
-inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& points, std::size_t target_count,
-                                                    double area, double min_distance, int threads = 1,
-                                                    Progress* progress = nullptr)
+/// The pairs of samples that weigh on each other in the sample elimination: for each sample (CSR:
+/// `offset[i]` to `offset[i + 1]`) its neighbours closer than `d_max` and the pair's weight
+/// `(1 - max(d, r_min) / d_max)^alpha`.
+struct Elimination_graph
+{
+  std::vector<std::size_t> offset;
+  std::vector<std::uint32_t> nbr;
+  std::vector<float> wgt;
+};
+
+/// Builds the elimination graph by blocks of points on `threads` threads (the result does not depend on
+/// it), reporting to `prog`; false if cancelled.
+inline bool build_elimination_graph(const std::vector<Vec3>& points, double d_max, double r_min, double alpha,
+                                    int threads, Progress& prog, Elimination_graph& graph)
 {
   const std::size_t n = points.size();
-  std::vector<std::uint32_t> kept;
-  if(n == 0)
-    return kept;
-  const bool by_count = target_count > 0;
-  if(by_count && target_count >= n)
-  {
-    kept.resize(n);
-    for(std::size_t i = 0; i < n; ++i)
-      kept[i] = static_cast<std::uint32_t>(i);
-    return kept;
-  }
-  if(by_count && n > 4 * target_count)
-  {
-    // stage k reports over [1 - 2^-k, 1 - 2^-(k+1)] of the caller's stage
-    const double start = progress ? progress->stage_start() : 0., width = progress ? progress->stage_width() : 1.;
-    double done = 0;
-    kept = eliminate_in_stages(points, target_count, [&](const std::vector<Vec3>& pts, std::size_t count) {
-      if(progress)
-        progress->begin_stage(start + width * done, width * 0.5 * (1. - done));
-      done += 0.5 * (1. - done);
-      return eliminate_samples(pts, count, area, 0., threads, progress);
-    });
-    if(progress)
-      progress->begin_stage(start, width);
-    return kept;
-  }
-  const double r_max = by_count ? poisson_radius_for_count(area, target_count) : 0.5 * min_distance;
-  const double d_max = 2. * r_max;
-  const double alpha = 8.;
-  double r_min = 0;
-  if(by_count)
-  {
-    const double beta = 0.65, gamma = 1.5;
-    r_min = r_max * (1. - std::pow(double(target_count) / double(n), gamma)) * beta;
-  }
   Point_index index(points);
-  // neighbour lists (CSR) with precomputed pair weights, built by blocks of points in parallel
-  Progress no_progress(nullptr);
-  Progress& prog = progress ? *progress : no_progress;
-  // the first half of the caller's stage for the neighbour lists, the second for the elimination
-  const double stage_start = prog.stage_start(), half = 0.5 * prog.stage_width();
-  prog.begin_stage(stage_start, half);
   const std::size_t block = 2048, blocks = (n + block - 1) / block;
   std::vector<std::vector<std::uint32_t>> block_nbr(blocks);
   std::vector<std::vector<float>> block_wgt(blocks);
@@ -159,31 +124,40 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     }
   });
   if(prog.cancelled())
-    return kept;
-  prog.begin_stage(stage_start + half, half);
-  std::vector<std::size_t> offset(n + 1, 0);
-  std::vector<std::uint32_t> nbr;
-  std::vector<float> wgt;
+    return false;
+  graph.offset.assign(n + 1, 0);
+  std::size_t total = 0;
+  for(const auto& v : block_nbr)
+    total += v.size();
+  graph.nbr.reserve(total);
+  graph.wgt.reserve(total);
+  std::size_t i = 0;
+  for(std::size_t b = 0; b < blocks; ++b)
   {
-    std::size_t total = 0;
-    for(const auto& v : block_nbr)
-      total += v.size();
-    nbr.reserve(total);
-    wgt.reserve(total);
-    std::size_t i = 0;
-    for(std::size_t b = 0; b < blocks; ++b)
+    graph.nbr.insert(graph.nbr.end(), block_nbr[b].begin(), block_nbr[b].end());
+    graph.wgt.insert(graph.wgt.end(), block_wgt[b].begin(), block_wgt[b].end());
+    for(std::uint32_t c : block_count[b])
     {
-      nbr.insert(nbr.end(), block_nbr[b].begin(), block_nbr[b].end());
-      wgt.insert(wgt.end(), block_wgt[b].begin(), block_wgt[b].end());
-      for(std::uint32_t c : block_count[b])
-      {
-        offset[i + 1] = offset[i] + c;
-        ++i;
-      }
-      std::vector<std::uint32_t>().swap(block_nbr[b]);
-      std::vector<float>().swap(block_wgt[b]);
+      graph.offset[i + 1] = graph.offset[i] + c;
+      ++i;
     }
+    std::vector<std::uint32_t>().swap(block_nbr[b]);
+    std::vector<float>().swap(block_wgt[b]);
   }
+  return true;
+}
+
+/// Yuksel's greedy elimination on `graph`: the sample of largest weight (the lower index on ties) goes
+/// first, until `target_count` remain (`by_count`) or no two live samples weigh on each other. Returns the
+/// indices kept, increasing; empty if `progress` is cancelled.
+inline std::vector<std::uint32_t> eliminate_greedily(const Elimination_graph& graph, bool by_count,
+                                                     std::size_t target_count, Progress* progress)
+{
+  const std::vector<std::size_t>& offset = graph.offset;
+  const std::vector<std::uint32_t>& nbr = graph.nbr;
+  const std::vector<float>& wgt = graph.wgt;
+  const std::size_t n = offset.size() - 1;
+  std::vector<std::uint32_t> kept;
   std::vector<std::uint8_t> alive(n, 1);
   auto weight = [&](std::size_t i) {
     double w = 0;
@@ -244,6 +218,63 @@ inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& poi
     if(alive[i])
       kept.push_back(static_cast<std::uint32_t>(i));
   return kept;
+}
+
+/// Returns the indices (increasing) of the samples of `points` that are kept.
+/// If `target_count` > 0, exactly min(target_count, points.size()) samples are kept, with Yuksel's
+/// r_max computed from `area`; otherwise samples are eliminated until no two kept samples are closer
+/// than `min_distance`. The neighbour lists are built on `threads` threads (the result does not depend
+/// on it). When `progress` is given and cancelled, returns an empty vector within a few milliseconds.
+inline std::vector<std::uint32_t> eliminate_samples(const std::vector<Vec3>& points, std::size_t target_count,
+                                                    double area, double min_distance, int threads = 1,
+                                                    Progress* progress = nullptr)
+{
+  const std::size_t n = points.size();
+  std::vector<std::uint32_t> kept;
+  if(n == 0)
+    return kept;
+  const bool by_count = target_count > 0;
+  if(by_count && target_count >= n)
+  {
+    kept.resize(n);
+    for(std::size_t i = 0; i < n; ++i)
+      kept[i] = static_cast<std::uint32_t>(i);
+    return kept;
+  }
+  if(by_count && n > 4 * target_count)
+  {
+    // stage k reports over [1 - 2^-k, 1 - 2^-(k+1)] of the caller's stage
+    const double start = progress ? progress->stage_start() : 0., width = progress ? progress->stage_width() : 1.;
+    double done = 0;
+    kept = eliminate_in_stages(points, target_count, [&](const std::vector<Vec3>& pts, std::size_t count) {
+      if(progress)
+        progress->begin_stage(start + width * done, width * 0.5 * (1. - done));
+      done += 0.5 * (1. - done);
+      return eliminate_samples(pts, count, area, 0., threads, progress);
+    });
+    if(progress)
+      progress->begin_stage(start, width);
+    return kept;
+  }
+  const double r_max = by_count ? poisson_radius_for_count(area, target_count) : 0.5 * min_distance;
+  const double d_max = 2. * r_max;
+  const double alpha = 8.;
+  double r_min = 0;
+  if(by_count)
+  {
+    const double beta = 0.65, gamma = 1.5;
+    r_min = r_max * (1. - std::pow(double(target_count) / double(n), gamma)) * beta;
+  }
+  Progress no_progress(nullptr);
+  Progress& prog = progress ? *progress : no_progress;
+  // the first half of the caller's stage for the neighbour lists, the second for the elimination
+  const double stage_start = prog.stage_start(), half = 0.5 * prog.stage_width();
+  prog.begin_stage(stage_start, half);
+  Elimination_graph graph;
+  if(!build_elimination_graph(points, d_max, r_min, alpha, threads, prog, graph))
+    return kept;
+  prog.begin_stage(stage_start + half, half);
+  return eliminate_greedily(graph, by_count, target_count, progress);
 }
 
 /// True when the exact-count mode of the pipeline is CGAL's `poisson_eliminate()`.

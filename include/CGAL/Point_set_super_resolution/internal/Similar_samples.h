@@ -943,30 +943,26 @@ private:
           seed_twins[i].push_back(w.found[order[k]]);
   }
 
-  /// 3. The kernel fit of the own samples and the lifted samples of the best ranked.
-  void fit_merged_samples(std::size_t i, Workspace& w, const std::vector<double>& difference,
-                          const std::vector<std::size_t>& order)
+  /// The noise of the query's heights `samples`, as the kernel's nugget says: nugget / (1 + nugget) of
+  /// their variance over the patch's disc.
+  double own_samples_noise(const std::vector<Weighted_sample>& samples) const
   {
-    const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
-    w.samples.clear();
-    for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
-      w.samples.push_back(Weighted_sample{patches.samples[k].u, patches.samples[k].v, patches.samples[k].h, 1.f});
-    const std::size_t own_count = w.samples.size();
-    // the noise of the query's heights, as the kernel's nugget says: nugget / (1 + nugget) of their
-    // variance over the patch's disc
-    double noise = 0;
-    {
-      double s1 = 0, s2 = 0, c = 0;
-      for(const Weighted_sample& x : w.samples)
-        if(x.u * x.u + x.v * x.v <= half * half)
-        {
-          s1 += x.h;
-          s2 += double(x.h) * x.h;
-          ++c;
-        }
-      if(c > 1)
-        noise = kp.nugget / (1. + kp.nugget) * std::max(0., s2 / c - (s1 / c) * (s1 / c));
-    }
+    double s1 = 0, s2 = 0, c = 0;
+    for(const Weighted_sample& x : samples)
+      if(x.u * x.u + x.v * x.v <= half * half)
+      {
+        s1 += x.h;
+        s2 += double(x.h) * x.h;
+        ++c;
+      }
+    return c > 1 ? kp.nugget / (1. + kp.nugget) * std::max(0., s2 / c - (s1 / c) * (s1 / c)) : 0.;
+  }
+
+  /// The lifted samples of the best ranked of `w.found` (at most `sp.merged` whose registration on the
+  /// fine fields succeeds) appended to `w.samples`, weighted by their difference; returns their count.
+  std::size_t add_similar_samples(std::size_t i, Workspace& w, const std::vector<double>& difference,
+                                  const std::vector<std::size_t>& order, double noise)
+  {
     const double reach = half + kp.length;
     std::size_t used = 0;
     for(std::size_t k = 0; k < order.size() && used < sp.merged; ++k)
@@ -997,7 +993,19 @@ private:
                                             static_cast<float>(patches.samples[s].h + m.dh), weight});
       }
     }
-    if(used == 0)
+    return used;
+  }
+
+  /// 3. The kernel fit of the own samples and the lifted samples of the best ranked.
+  void fit_merged_samples(std::size_t i, Workspace& w, const std::vector<double>& difference,
+                          const std::vector<std::size_t>& order)
+  {
+    w.samples.clear();
+    for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
+      w.samples.push_back(Weighted_sample{patches.samples[k].u, patches.samples[k].v, patches.samples[k].h, 1.f});
+    const std::size_t own_count = w.samples.size();
+    const double noise = own_samples_noise(w.samples);
+    if(add_similar_samples(i, w, difference, order, noise) == 0)
       return;
     std::size_t own_kept = own_count;
     if(sp.fit_radius > 0)
@@ -1031,19 +1039,26 @@ private:
       own_errors[i] = own_error;
       merged_errors[i] = check.error;
     }
-    if(!(measured && check.error < own_error))
-      return;
+    if(measured && check.error < own_error)
+      keep_merged_field(i, w.field, w.samples.size() - own_kept);
+  }
+
+  /// The merged field `field` of patch `i` kept where the patch's own field is valid (`added` similar
+  /// samples).
+  void keep_merged_field(std::size_t i, const Height_field& field, std::size_t added_samples)
+  {
+    const std::uint8_t* own_valid = surface.bin_valid.data() + i * nsr;
     bool any = false;
     for(int b = 0; b < nsr; ++b)
-      if(w.field.valid[b] && own_valid[b])
+      if(field.valid[b] && own_valid[b])
       {
-        merged_heights[i * nsr + b] = w.field.height[b];
+        merged_heights[i * nsr + b] = field.height[b];
         any = true;
       }
       else if(clear_unreached)
         merged_valid[i * nsr + b] = 0;
     merged[i] = any;
-    added[i] = w.samples.size() - own_kept;
+    added[i] = added_samples;
   }
 
   /// The merged fields replace the fields, unless the pass is a `gate` that refuses them; the summary.

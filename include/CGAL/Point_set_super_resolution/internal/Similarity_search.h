@@ -104,23 +104,28 @@ struct Match
   }
 };
 
-/// Registers descriptor `b` (of a similar patch, already in the query's orientation through `flip_b`)
-/// onto `a`: the shift (du, dv) and height offset dh minimising the masked squared difference
-/// `sum (b(U - t) + dh - a(U))^2` over the low-resolution grid, by damped Gauss-Newton with bilinear
-/// interpolation of `b`; |t| stays within one bin. Keeps the identity shift if it does not help.
-inline void register_descriptors(const float* a, const std::uint8_t* va, const float* b, const std::uint8_t* vb,
-                                 const Grid_geometry& grid, bool flip_b, Match& m)
+/// The masked squared difference `sum (b(U - t) + c - a(U))^2` of register_descriptors() over the
+/// low-resolution grid, with bilinear interpolation of `b` (read through `flip_b`), and its Gauss-Newton
+/// system.
+struct Descriptor_registration_cost
 {
-  const int side = grid.side, nb = grid.size();
-  auto B = [&](int i, int j, bool& ok) -> double {
+  const float *a, *b;
+  const std::uint8_t *va, *vb;
+  int side, nb;
+  bool flip_b;
+
+  double at(int i, int j, bool& ok) const
+  {
     int k = i * side + j;
     if(flip_b)
       k = nb - 1 - k;
     ok = vb[k] != 0;
     return b[k];
-  };
-  // residual and Jacobian at parameters (tu, tv, c) in bin units
-  auto evaluate = [&](double tu, double tv, double c, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr, int& used) {
+  }
+  /// the cost at the shift (tu, tv) in bin units and offset c, over the `used` bins where both are
+  /// valid; adds the normal equations to JtJ and Jtr if given
+  double operator()(double tu, double tv, double c, Eigen::Matrix3d* JtJ, Eigen::Vector3d* Jtr, int& used) const
+  {
     double cost = 0;
     used = 0;
     for(int i = 0; i < side; ++i)
@@ -134,8 +139,8 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
         const int i0 = std::min(static_cast<int>(fi), side - 2), j0 = std::min(static_cast<int>(fj), side - 2);
         const double x = fi - i0, y = fj - j0;
         bool o00, o01, o10, o11;
-        const double h00 = B(i0, j0, o00), h01 = B(i0, j0 + 1, o01), h10 = B(i0 + 1, j0, o10),
-                     h11 = B(i0 + 1, j0 + 1, o11);
+        const double h00 = at(i0, j0, o00), h01 = at(i0, j0 + 1, o01), h10 = at(i0 + 1, j0, o10),
+                     h11 = at(i0 + 1, j0 + 1, o11);
         if(!(o00 && o01 && o10 && o11))
           continue;
         const double hb = (1 - x) * (1 - y) * h00 + (1 - x) * y * h01 + x * (1 - y) * h10 + x * y * h11;
@@ -152,10 +157,9 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
         }
       }
     return cost;
-  };
-  int used0;
-  // start from the best pure offset
-  double c0 = 0;
+  }
+  /// the mean of a - b over the bins where both are valid: the best pure offset
+  double mean_offset() const
   {
     double s = 0;
     int n = 0;
@@ -168,8 +172,22 @@ inline void register_descriptors(const float* a, const std::uint8_t* va, const f
         ++n;
       }
     }
-    c0 = n ? s / n : 0;
+    return n ? s / n : 0;
   }
+};
+
+/// Registers descriptor `b` (of a similar patch, already in the query's orientation through `flip_b`)
+/// onto `a`: the shift (du, dv) and height offset dh minimising the masked squared difference
+/// `sum (b(U - t) + dh - a(U))^2` over the low-resolution grid, by damped Gauss-Newton with bilinear
+/// interpolation of `b`; |t| stays within one bin. Keeps the identity shift if it does not help.
+inline void register_descriptors(const float* a, const std::uint8_t* va, const float* b, const std::uint8_t* vb,
+                                 const Grid_geometry& grid, bool flip_b, Match& m)
+{
+  const int nb = grid.size();
+  const Descriptor_registration_cost evaluate{a, b, va, vb, grid.side, nb, flip_b};
+  int used0;
+  // start from the best pure offset
+  const double c0 = evaluate.mean_offset();
   const double cost_offset = evaluate(0, 0, c0, nullptr, nullptr, used0);
   if(used0 < nb / 2)
     return;
@@ -327,77 +345,15 @@ public:
       out_sets->clear();
     if(k == 0 || size() == 0)
       return true;
-    const std::uint32_t query_set = exclude_set, i = exclude_patch;
-    struct Candidate
-    {
-      double d;
-      std::uint32_t set, patch;
-      bool flipped;
-    };
-    std::vector<Candidate> best; // sorted, at most k
-    auto consider = [&](const Entry& e, double worst) {
-      if(e.set == query_set && e.patch == i)
-        return;
-      const Patch_set& ps = *m_sets[e.set];
-      const double d =
-          similarity_distance(a, va, ps.descriptor(e.patch), ps.descriptor_valid(e.patch), m_nb, e.flipped);
-      if(!(d <= worst))
-        return;
-      Candidate c{d, e.set, e.patch, e.flipped};
-      auto pos = std::upper_bound(best.begin(), best.end(), c, [](const Candidate& x, const Candidate& y) {
-        return x.d < y.d || (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
-      });
-      best.insert(pos, c);
-      if(best.size() > k)
-        best.pop_back();
-    };
+    Candidates best{*this, a, va, exclude_set, exclude_patch, k, {}};
     // one search finds both orientations of the similar patches
     Entry q;
     project(a, va, false, q.c);
-    bool done = false, exact = true;
-    if(std::isfinite(radius))
-    {
-      // range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in
-      // the projection; give up past a bound and walk incrementally instead
-      std::vector<const Entry*> found;
-      const std::size_t limit = walk_budget(k, true);
-      try
-      {
-        const double R = radius * std::sqrt(double(m_nb)) * (1. + 1e-9);
-        Sphere sphere(q, R);
-        m_tree->search(Collector{&found, limit, &q, R * R}, sphere);
-        for(const Entry* e : found)
-          consider(*e, radius);
-        done = true;
-      }
-      catch(const Too_many_candidates&)
-      {}
-    }
-    if(!done)
-    {
-      Incremental_search search(*m_tree, q);
-      const std::size_t budget = walk_budget(k, std::isfinite(radius));
-      std::size_t visited = 0;
-      for(auto it = search.begin(); it != search.end(); ++it)
-      {
-        if(++visited > budget)
-        {
-          exact = false;
-          break;
-        }
-        const double lower = std::sqrt(std::max(0., it->second) / m_nb);
-        const double worst = best.size() < k ? radius : std::min(radius, best.back().d);
-        if(lower > worst)
-          break;
-        // the other projected coordinates give a tighter lower bound
-        const double bound = std::isfinite(worst) ? worst * worst * m_nb * (1. + 1e-9) : worst;
-        if(projected_squared_distance(it->first, q, bound) > bound)
-          continue;
-        consider(it->first, worst);
-      }
-    }
+    bool exact = true;
+    if(!std::isfinite(radius) || !range_search(q, radius, best))
+      exact = incremental_search(q, radius, best);
     // a patch found in both orientations keeps the better one
-    for(const Candidate& c : best)
+    for(const Candidate& c : best.list)
     {
       bool seen = false;
       for(std::size_t t = 0; t < out.size(); ++t)
@@ -414,6 +370,86 @@ public:
         out_sets->push_back(c.set);
     }
     return exact;
+  }
+
+private:
+  struct Candidate
+  {
+    double d;
+    std::uint32_t set, patch;
+    bool flipped;
+  };
+  /// the best `k` similar patches of descriptor `a` found so far, sorted, the excluded patch left out
+  struct Candidates
+  {
+    const Descriptor_index& index;
+    const float* a;
+    const std::uint8_t* va;
+    std::uint32_t exclude_set, exclude_patch;
+    std::size_t k;
+    std::vector<Candidate> list;
+
+    void consider(const Entry& e, double worst)
+    {
+      if(e.set == exclude_set && e.patch == exclude_patch)
+        return;
+      const Patch_set& ps = *index.m_sets[e.set];
+      const double d =
+          similarity_distance(a, va, ps.descriptor(e.patch), ps.descriptor_valid(e.patch), index.m_nb, e.flipped);
+      if(!(d <= worst))
+        return;
+      Candidate c{d, e.set, e.patch, e.flipped};
+      auto pos = std::upper_bound(list.begin(), list.end(), c, [](const Candidate& x, const Candidate& y) {
+        return x.d < y.d || (x.d == y.d && (x.set < y.set || (x.set == y.set && x.patch < y.patch)));
+      });
+      list.insert(pos, c);
+      if(list.size() > k)
+        list.pop_back();
+    }
+  };
+
+  /// Range search: every descriptor within `radius` (all bins valid) is within radius sqrt(nb) in the
+  /// projection. Gives up past a bound (returns false) for the incremental walk.
+  bool range_search(const Entry& q, double radius, Candidates& best) const
+  {
+    std::vector<const Entry*> found;
+    const std::size_t limit = walk_budget(best.k, true);
+    try
+    {
+      const double R = radius * std::sqrt(double(m_nb)) * (1. + 1e-9);
+      Sphere sphere(q, R);
+      m_tree->search(Collector{&found, limit, &q, R * R}, sphere);
+      for(const Entry* e : found)
+        best.consider(*e, radius);
+      return true;
+    }
+    catch(const Too_many_candidates&)
+    {}
+    return false;
+  }
+
+  /// The incremental walk from the nearest in the projection, within its budget (`walk_budget()`);
+  /// false if the budget ended it (the result is then approximate).
+  bool incremental_search(const Entry& q, double radius, Candidates& best) const
+  {
+    Incremental_search search(*m_tree, q);
+    const std::size_t budget = walk_budget(best.k, std::isfinite(radius));
+    std::size_t visited = 0;
+    for(auto it = search.begin(); it != search.end(); ++it)
+    {
+      if(++visited > budget)
+        return false;
+      const double lower = std::sqrt(std::max(0., it->second) / m_nb);
+      const double worst = best.list.size() < best.k ? radius : std::min(radius, best.list.back().d);
+      if(lower > worst)
+        break;
+      // the other projected coordinates give a tighter lower bound
+      const double bound = std::isfinite(worst) ? worst * worst * m_nb * (1. + 1e-9) : worst;
+      if(projected_squared_distance(it->first, q, bound) > bound)
+        continue;
+      best.consider(it->first, worst);
+    }
+    return true;
   }
 
 private:
