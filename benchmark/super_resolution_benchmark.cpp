@@ -16,7 +16,8 @@
 // point (where the error is: between the samples, or on them).
 // --unmerged-row adds to the --shapes table QSR without the merge (merge_similar_samples(false)).
 // --methods replaces the methods of the --shapes and --ablation tables by LIST, comma-separated (for example
-// "QSR,QSR (no merge)"): a shorter run when only those rows are compared.
+// "QSR,QSR (no merge)"): a shorter run when only those rows are compared; "EAR+APSS" (APSS projecting
+// EAR's output) is a row only --methods asks for.
 // --no-merge sets merge_similar_samples(false) in every QSR run (the fast run; the --diagnose budget of
 // the fine fields without the merge).
 // Without a table option it prints all of them.
@@ -158,6 +159,9 @@ const std::vector<Qsr_variant>& qsr_variants()
 
 /// the classical methods of the tables
 const std::vector<std::string> classical_methods{"APSS", "RIMLS", "EAR", "local fit"};
+/// methods that --methods can ask for besides them: APSS projecting EAR's output (the points placed as EAR
+/// places them, as near the surface as APSS brings them: the "EAR followed by APSS")
+const std::vector<std::string> other_methods{"EAR+APSS"};
 
 Row run_method(const std::string& method, const Case& c, std::size_t output_count, const Config& cfg,
                psr::Report* report = nullptr)
@@ -174,6 +178,8 @@ Row run_method(const std::string& method, const Case& c, std::size_t output_coun
     out = c.input;
   else if(method == "local fit")
     out = psr::upsample("local-fit", c.input, output_count);
+  else if(method == "EAR+APSS")
+    out = psr::apss_project(c.input, psr::upsample("ear", c.input, output_count));
   else if(method == "APSS" || method == "RIMLS" || method == "EAR")
   {
     std::string name = method;
@@ -674,6 +680,7 @@ int main(int argc, char** argv)
     }
   }
   std::vector<std::string> known = classical_methods;
+  known.insert(known.end(), other_methods.begin(), other_methods.end());
   for(const Qsr_variant& v : qsr_variants())
     known.push_back(v.first);
   for(const std::string& m : cfg.methods)

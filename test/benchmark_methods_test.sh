@@ -24,4 +24,12 @@ if [ "$shapes" != "smooth-torus" ]; then
   echo "--shapes --shape smooth-torus: tables of [$shapes]"
   exit 1
 fi
-echo "rows: $(printf '%s' "$rows" | tr '\n' ',') ; unknown method refused; --shape: one table"
+# EAR+APSS: APSS projects EAR's points, so it keeps their count and brings them nearer the surface
+pair=$("$bench" --shapes --shape smooth-torus --points 1500 --methods "EAR,EAR+APSS" |
+  awk -F'|' '$2 ~ /^ (EAR|EAR\+APSS) $/ { gsub(/ /, "", $2); printf "%s %s %s\n", $2, $5, $9 }')
+if ! printf '%s\n' "$pair" | awk '$1 == "EAR" { a = $2; n = $3 } $1 == "EAR+APSS" { b = $2; m = $3 }
+     END { exit !(a > 0 && b > 0 && b < a && m > 0.99 * n && m <= n) }'; then
+  echo "EAR and EAR+APSS (method, accuracy, points): [$pair]"
+  exit 1
+fi
+echo "rows: $(printf '%s' "$rows" | tr '\n' ',') ; unknown method refused; --shape: one table; EAR+APSS nearer than EAR"
