@@ -713,23 +713,6 @@ inline bool is_smoothest_kernel(const Kernel_parameters& kp, double spacing)
          kp.nugget >= kernel_nuggets[std::size(kernel_nuggets) - 1];
 }
 
-/// The share of the probed patches whose leave-one-out errors choose_kernel() weighs: the smallest 80%.
-constexpr double kernel_choice_share = 0.8;
-
-/// The mean of the smallest `share` of `values` (at least one of them; 0 if there are none). Reorders
-/// `values`.
-inline double mean_of_smallest(std::vector<double>& values, double share)
-{
-  if(values.empty())
-    return 0;
-  const std::size_t kept = std::max<std::size_t>(1, static_cast<std::size_t>(share * double(values.size())));
-  std::nth_element(values.begin(), values.begin() + (kept - 1), values.end());
-  double sum = 0;
-  for(std::size_t k = 0; k < kept; ++k)
-    sum += values[k];
-  return sum / double(kept);
-}
-
 /// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget
 /// (1e-4 to 1000) whose leave-one-out error over the own samples of up to `probes` patches, within half
 /// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
@@ -738,15 +721,6 @@ inline double mean_of_smallest(std::vector<double>& values, double share)
 /// noise both: the choice was the grid's. Both now take 4 spacings, again the longest (longer kernels reach
 /// farther past the patch, kernel_field()'s extent being its radius plus 3 lengths, and cost time); textured
 /// shapes keep their kernels (doc/results.md, session 38).
-///
-/// The error weighed is the mean of the probed patches' mean squared errors, over the 80% of them where
-/// the kernel predicts best (kernel_choice_share). Summed over all of them, as until session 43, it was
-/// the error of the few patches that are no height field of their frame (the thin parts of CGAL's
-/// elephant.off, whose samples lie 1 to 4 spacings off the quadric), and the choice fitted those: the
-/// smoothest kernel on the elephant, which then also turned the merge off. With the share, at 4,000
-/// points, 3 spacings per period: the elephant 0.00366 -> 0.00358 at 0.01% noise and 0.0042 -> 0.00397
-/// at 0.1%, a textured rod with rounded ends 0.00074 -> 0.000585, the knurled torus 0.000561 -> 0.000492;
-/// nine other cells unchanged (doc/results.md, session 43).
 inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, double spacing, std::size_t probes)
 {
   double best = std::numeric_limits<double>::infinity();
@@ -767,11 +741,11 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
       probed.back().push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
     }
   }
-  std::vector<double> patch_errors;
   for(double l : kernel_lengths)
     for(double g : kernel_nuggets)
     {
-      patch_errors.clear();
+      double e = 0;
+      std::size_t count = 0;
       for(const std::vector<Weighted_sample>& samples : probed)
       {
         Kernel_heights kh;
@@ -783,14 +757,12 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
         if(!kh.factorise(llt) || !kh.solve(llt, false))
           continue;
         std::size_t c = 0;
-        const double e = kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), 0.5 * radius, c);
-        if(c > 0)
-          patch_errors.push_back(e / double(c));
+        e += kh.loo_error(inverse_diagonal(llt, kh.u.size(), kh.loo_first), 0.5 * radius, c);
+        count += c;
       }
-      const double e = mean_of_smallest(patch_errors, kernel_choice_share);
-      if(!patch_errors.empty() && e < best)
+      if(count > 0 && e / double(count) < best)
       {
-        best = e;
+        best = e / double(count);
         chosen.length = l * spacing;
         chosen.nugget = g;
       }
