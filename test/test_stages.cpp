@@ -1981,6 +1981,42 @@ TEST(PatchSynthesis, ChosenKernelIsLongerThanTheOldGridsEndOnAnUntexturedNoisySu
   }
 }
 
+// The kernel is chosen by the probed patches that are height fields of their frame (is_height_field_of_frame():
+// no sample within the patch radius more than 1.5 spacings off the frame), so that those which are not
+// (CGAL's elephant.off: legs, trunk and tail 2 to 3 spacings thick, the surface turning away within the
+// patch) do not choose it for the others. A sinusoid with a row of narrow spikes, 4 spacings high, beyond
+// the measured square: the kernel chosen on it gives the measured patches' fine fields the accuracy of the
+// kernel chosen without the spikes. With every probe, as until session 44, the choice was the spikes':
+// 1.4 spacings and a nugget of 0.01 instead of 2.8 and 0.001, a field error of 0.000528 against 0.000334.
+TEST(PatchSynthesis, PatchesThatAreNoHeightFieldDoNotChooseTheKernel)
+{
+  const double lambda = 0.25, A = 0.02, spacing = 0.04; // 2,500 points over [-1, 1]^2
+  const auto sinusoid = [=](double x, double) { return A * std::sin(2 * pi * x / lambda); };
+  const auto spiked = [=](double x, double y) {
+    double z = sinusoid(x, y);
+    for(double cy = -0.9; cy < 1.; cy += 0.45)
+      z += 4 * spacing * std::exp(-(std::pow(x - 0.85, 2) + std::pow(y - cy, 2)) / (2 * spacing * spacing));
+    return z;
+  };
+  const auto plain = height_field_scan(sinusoid, 2500, lambda, A, 5, 0.001, 11);
+  const auto spikes = height_field_scan(spiked, 2500, lambda, A, 5, 0.001, 11);
+  const Kernel_parameters without_spikes = choose_kernel(plain->patches, plain->pp.radius, spacing, 150);
+  const auto chosen = own_fields(*spikes, 13, nullptr, true);
+  const double e_chosen = fine_field_error(*spikes, chosen->surface);
+  const double e_without = fine_field_error(*spikes, own_fields(*spikes, 13, &without_spikes, true)->surface);
+  std::printf("kernel chosen with the spikes: %.2f spacings, nugget %g (without: %.2f, %g); field error %.6f "
+              "against %.6f\n",
+              chosen->kp.length / spacing, chosen->kp.nugget, without_spikes.length / spacing, without_spikes.nugget,
+              e_chosen, e_without);
+  EXPECT_LT(e_chosen, 1.05 * e_without);
+  // the criterion itself: a sample beyond the radius or within 1.5 spacings does not count
+  const double r = 0.2;
+  EXPECT_TRUE(is_height_field_of_frame({{0.f, 0.f, 0.f, 1.f}, {0.1f, 0.1f, 0.05f, 1.f}}, r, spacing));
+  EXPECT_TRUE(is_height_field_of_frame({{0.f, 0.f, 0.f, 1.f}, {0.2f, 0.05f, -0.1f, 1.f}}, r, spacing));
+  EXPECT_FALSE(is_height_field_of_frame({{0.f, 0.f, 0.f, 1.f}, {0.1f, 0.1f, -0.065f, 1.f}}, r, spacing));
+  EXPECT_TRUE(is_height_field_of_frame({}, r, spacing));
+}
+
 // The goal the notes set: on a sinusoid sampled at 5 to 10 points per period, the super-resolved
 // heights with similar patches beat the same patch alone at the same grid. The patch's own kernel field
 // refitted with the samples of its most similar patches, found in every orientation and

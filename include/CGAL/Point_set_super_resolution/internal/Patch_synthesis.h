@@ -713,6 +713,21 @@ inline bool is_smoothest_kernel(const Kernel_parameters& kp, double spacing)
          kp.nugget >= kernel_nuggets[std::size(kernel_nuggets) - 1];
 }
 
+/// How far, in input spacings, a sample within the patch radius may lie off its patch's frame for the
+/// patch to be a height field of its frame, one whose kernel's leave-one-out errors can choose the kernel.
+constexpr double height_field_max_offset = 1.5;
+
+/// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within
+/// height_field_max_offset spacings of its plane: no sample of the surface turning away from the frame
+/// (a thin part of the object, 2 to 3 spacings thick, seen from its side) lies within the patch radius.
+inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples, double radius, double spacing)
+{
+  for(const Weighted_sample& s : samples)
+    if(s.u * s.u + s.v * s.v <= radius * radius && std::abs(s.h) > height_field_max_offset * spacing)
+      return false;
+  return true;
+}
+
 /// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget
 /// (1e-4 to 1000) whose leave-one-out error over the own samples of up to `probes` patches, within half
 /// the patch radius of their centres, is the smallest. It adapts the smoothing to the noise and the
@@ -729,18 +744,22 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
   chosen.spacing = spacing;
   const std::size_t stride = std::max<std::size_t>(1, patches.size() / std::max<std::size_t>(1, probes));
   // the own samples of the probed patches, gathered once for all the (length, nugget) pairs
-  std::vector<std::vector<Weighted_sample>> probed;
+  std::vector<std::vector<Weighted_sample>> probed, not_height_fields;
   for(std::size_t i = 0; i < patches.size(); i += stride)
   {
     if(!patches.patch_valid[i])
       continue;
-    probed.emplace_back();
+    std::vector<Weighted_sample> samples;
     for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
     {
       const Patch_point& p = patches.samples[k];
-      probed.back().push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
+      samples.push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
     }
+    (is_height_field_of_frame(samples, radius, spacing) ? probed : not_height_fields).push_back(std::move(samples));
   }
+  // a scan whose every probe turns away from its frame has no better ones to choose by
+  if(probed.empty())
+    probed.swap(not_height_fields);
   for(double l : kernel_lengths)
     for(double g : kernel_nuggets)
     {
