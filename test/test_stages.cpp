@@ -2964,10 +2964,19 @@ struct Sphere_surface
   Patch_set patches;
   Super_resolved_surface s;
 };
-std::unique_ptr<Sphere_surface> sphere_surface(double R, double error)
+std::unique_ptr<Sphere_surface> sphere_surface(double R, double error, double shell = 0)
 {
   auto o = std::make_unique<Sphere_surface>();
   o->c = sphere(R, 6000, 12);
+  if(shell > 0) // a second sheet inside, `shell` deeper, facing inwards: a hollow ball's inner wall
+  {
+    const Cloud inner = sphere(R - shell, 6000, 13);
+    for(std::size_t i = 0; i < inner.p.size(); ++i)
+    {
+      o->c.p.push_back(inner.p[i]);
+      o->c.n.push_back(-inner.n[i]);
+    }
+  }
   o->index = std::make_unique<Point_index>(o->c.p);
   Patch_parameters pp;
   pp.radius = 0.12;
@@ -3020,7 +3029,7 @@ TEST(Projection, ProjectsOntoASphere)
     d.normalize();
     const Vec3 q = (R + 0.01 * G(rng)) * d;
     Vec3 p, n;
-    if(!s.project(q, p, n, pw))
+    if(!s.project(q, p, n, pw, d))
       continue;
     ++projected;
     worst = std::max(worst, std::abs(p.norm() - R));
@@ -3029,6 +3038,39 @@ TEST(Projection, ProjectsOntoASphere)
   EXPECT_GT(projected, 490);
   EXPECT_LT(worst, 2e-3 * R);
   EXPECT_LT(worst_normal, 0.01);
+}
+
+// A hollow ball whose wall is 1.7 spacings thick (0.08 of a radius of 1, 6,000 points on each side): the
+// projection of points near the outer side, facing out (the normal of the cell they come from), combines
+// the outer side's patches only, also where a hole in its sampling brings the inner side's centres nearer.
+// Before session 44 the inner side's patches among the 16 nearest were averaged in (down-weighted by the
+// Huber weights alone), and CGAL's elephant, whose legs and trunk are 2 to 3 spacings thick, lost 16% of
+// its accuracy.
+TEST(Projection, TheFarSideOfAThinWallIsNotAveragedIn)
+{
+  const double R = 1., wall = 0.08;
+  const auto shell_fields = sphere_surface(R, 0, wall);
+  const Super_resolved_surface& s = shell_fields->s;
+  std::mt19937 rng(13);
+  std::normal_distribution<double> G(0, 1);
+  Super_resolved_surface::Workspace pw;
+  double worst = 0, e = 0;
+  int projected = 0;
+  for(int k = 0; k < 500; ++k)
+  {
+    Vec3 d(G(rng), G(rng), G(rng));
+    d.normalize();
+    Vec3 p, n;
+    if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw, d))
+      continue;
+    ++projected;
+    worst = std::max(worst, std::abs(p.norm() - R));
+    e += (p.norm() - R) * (p.norm() - R);
+    EXPECT_GT(n.dot(p.normalized()), 0.99);
+  }
+  std::printf("outer side of a wall 0.08 thick: RMS %g, worst %g\n", std::sqrt(e / std::max(projected, 1)), worst);
+  EXPECT_GT(projected, 490);
+  EXPECT_LT(worst, 2e-3 * R);
 }
 
 TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
@@ -3053,7 +3095,7 @@ TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
       Vec3 d(G(rng), G(rng), G(rng));
       d.normalize();
       Vec3 p, n;
-      if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw))
+      if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw, d))
         continue;
       ++projected;
       e += (p.norm() - R) * (p.norm() - R);

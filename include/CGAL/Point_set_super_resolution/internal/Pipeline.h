@@ -721,7 +721,7 @@ private:
         for(const Vec3& c : ws[t].c)
         {
           Vec3 p, nn;
-          if(!surface.project(c, p, nn, ws[t].pw))
+          if(!surface.project(c, p, nn, ws[t].pw, f.n))
             continue;
           if((p - c).norm() > max_move)
             continue;

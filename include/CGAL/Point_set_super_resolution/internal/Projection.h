@@ -101,8 +101,11 @@ struct Super_resolved_surface
     std::vector<double> w0, w;
   };
 
-  /// Projects q onto the super-resolved surface; false where no patch covers q.
-  bool project(const Vec3& q0, Vec3& out, Vec3& normal, Workspace& ws) const
+  /// Projects q onto the super-resolved surface; false where no patch covers q. The patches combined are
+  /// those of the `k` nearest centres whose frames face the way of `facing` (normals at less than 90
+  /// degrees; the pipeline gives the normal of the cell the candidate comes from), so that the two sides of
+  /// a part a few spacings thick are not averaged: the far side's centres can be nearer than the own side's.
+  bool project(const Vec3& q0, Vec3& out, Vec3& normal, Workspace& ws, const Vec3& facing) const
   {
     centres->knn_query(q0, k, ws.near);
     Vec3 q = q0;
@@ -117,7 +120,8 @@ struct Super_resolved_surface
       ws.w0.clear();
       for(const auto& nd : ws.near)
       {
-        if(!patch_valid[nd.first] || (!combined.empty() && !combined[nd.first]))
+        if(!patch_valid[nd.first] || (!combined.empty() && !combined[nd.first]) ||
+           patches->frames[nd.first].n.dot(facing) < 0)
           continue;
         Vec3 p, n;
         if(!project_on_patch(nd.first, q, p, last ? &n : nullptr))
