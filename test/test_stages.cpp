@@ -2956,7 +2956,8 @@ TEST(Projection, CellCandidatesAreEvenOverAnIrregularScanAndStopAtItsBorder)
 
 namespace {
 /// A sphere of radius `R` (6,000 points), its patches and their fine fields from their own points, each
-/// field with an error of its own when `error` > 0 (an offset and a bin-by-bin part, both of that sigma).
+/// field with an error of its own when `error` > 0 (an offset and a bin-by-bin part, both of that sigma);
+/// with `shell` > 0, a second sphere of 6,000 points `shell` deeper, facing inwards.
 struct Sphere_surface
 {
   Cloud c;
@@ -3011,33 +3012,48 @@ std::unique_ptr<Sphere_surface> sphere_surface(double R, double error, double sh
   }
   return o;
 }
+
+/// What the projection of 500 points near a sphere of radius `R` centred on the origin does: each at a
+/// random direction d, (R + 0.01 N(0, 1)) d, projected by `s` facing d.
+struct Sphere_projection_errors
+{
+  int projected = 0;
+  double worst = 0;        ///< the largest distance to the sphere
+  double rms = 0;          ///< over the projected points
+  double worst_normal = 0; ///< the largest 1 - cos of the normal's angle to the sphere's
+};
+Sphere_projection_errors project_near_sphere(const Super_resolved_surface& s, double R)
+{
+  std::mt19937 rng(13);
+  std::normal_distribution<double> G(0, 1);
+  Super_resolved_surface::Workspace pw;
+  Sphere_projection_errors e;
+  double sum = 0;
+  for(int k = 0; k < 500; ++k)
+  {
+    Vec3 d(G(rng), G(rng), G(rng));
+    d.normalize();
+    Vec3 p, n;
+    if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw, d))
+      continue;
+    ++e.projected;
+    e.worst = std::max(e.worst, std::abs(p.norm() - R));
+    e.worst_normal = std::max(e.worst_normal, 1. - n.dot(p.normalized()));
+    sum += (p.norm() - R) * (p.norm() - R);
+  }
+  e.rms = std::sqrt(sum / std::max(e.projected, 1));
+  return e;
+}
 } // namespace
 
 TEST(Projection, ProjectsOntoASphere)
 {
   const double R = 1.;
   const auto sphere_fields = sphere_surface(R, 0);
-  const Super_resolved_surface& s = sphere_fields->s;
-  std::mt19937 rng(13);
-  std::normal_distribution<double> G(0, 1);
-  Super_resolved_surface::Workspace pw;
-  double worst = 0, worst_normal = 0;
-  int projected = 0;
-  for(int k = 0; k < 500; ++k)
-  {
-    Vec3 d(G(rng), G(rng), G(rng));
-    d.normalize();
-    const Vec3 q = (R + 0.01 * G(rng)) * d;
-    Vec3 p, n;
-    if(!s.project(q, p, n, pw, d))
-      continue;
-    ++projected;
-    worst = std::max(worst, std::abs(p.norm() - R));
-    worst_normal = std::max(worst_normal, 1. - n.dot(p.normalized()));
-  }
-  EXPECT_GT(projected, 490);
-  EXPECT_LT(worst, 2e-3 * R);
-  EXPECT_LT(worst_normal, 0.01);
+  const Sphere_projection_errors e = project_near_sphere(sphere_fields->s, R);
+  EXPECT_GT(e.projected, 490);
+  EXPECT_LT(e.worst, 2e-3 * R);
+  EXPECT_LT(e.worst_normal, 0.01);
 }
 
 // A hollow ball whose wall is 1.7 spacings thick (0.08 of a radius of 1, 6,000 points on each side): the
@@ -3050,27 +3066,11 @@ TEST(Projection, TheFarSideOfAThinWallIsNotAveragedIn)
 {
   const double R = 1., wall = 0.08;
   const auto shell_fields = sphere_surface(R, 0, wall);
-  const Super_resolved_surface& s = shell_fields->s;
-  std::mt19937 rng(13);
-  std::normal_distribution<double> G(0, 1);
-  Super_resolved_surface::Workspace pw;
-  double worst = 0, e = 0;
-  int projected = 0;
-  for(int k = 0; k < 500; ++k)
-  {
-    Vec3 d(G(rng), G(rng), G(rng));
-    d.normalize();
-    Vec3 p, n;
-    if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw, d))
-      continue;
-    ++projected;
-    worst = std::max(worst, std::abs(p.norm() - R));
-    e += (p.norm() - R) * (p.norm() - R);
-    EXPECT_GT(n.dot(p.normalized()), 0.99);
-  }
-  std::printf("outer side of a wall 0.08 thick: RMS %g, worst %g\n", std::sqrt(e / std::max(projected, 1)), worst);
-  EXPECT_GT(projected, 490);
-  EXPECT_LT(worst, 2e-3 * R);
+  const Sphere_projection_errors e = project_near_sphere(shell_fields->s, R);
+  std::printf("outer side of a wall 0.08 thick: RMS %g, worst %g\n", e.rms, e.worst);
+  EXPECT_GT(e.projected, 490);
+  EXPECT_LT(e.worst, 2e-3 * R);
+  EXPECT_LT(e.worst_normal, 0.01); // every normal within 8 degrees of the outer side's
 }
 
 TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
@@ -3085,23 +3085,9 @@ TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
   auto rms = [&](double sigma, unsigned int k) {
     s.sigma = sigma;
     s.k = k;
-    std::mt19937 rng(13);
-    std::normal_distribution<double> G(0, 1);
-    Super_resolved_surface::Workspace pw;
-    double e = 0;
-    int projected = 0;
-    for(int q = 0; q < 500; ++q)
-    {
-      Vec3 d(G(rng), G(rng), G(rng));
-      d.normalize();
-      Vec3 p, n;
-      if(!s.project((R + 0.01 * G(rng)) * d, p, n, pw, d))
-        continue;
-      ++projected;
-      e += (p.norm() - R) * (p.norm() - R);
-    }
-    EXPECT_GT(projected, 490);
-    return std::sqrt(e / std::max(projected, 1));
+    const Sphere_projection_errors e = project_near_sphere(s, R);
+    EXPECT_GT(e.projected, 490);
+    return e.rms;
   };
   const double before = rms(0.5 * patches.lr_grid.bin_width, 8);
   const double now = rms(proximity_scale(patches.lr_grid.bin_width), 16);

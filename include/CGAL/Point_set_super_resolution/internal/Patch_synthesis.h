@@ -744,22 +744,26 @@ inline Kernel_parameters choose_kernel(const Patch_set& patches, double radius, 
   chosen.spacing = spacing;
   const std::size_t stride = std::max<std::size_t>(1, patches.size() / std::max<std::size_t>(1, probes));
   // the own samples of the probed patches, gathered once for all the (length, nugget) pairs
-  std::vector<std::vector<Weighted_sample>> probed, not_height_fields;
+  std::vector<std::vector<Weighted_sample>> probed;
   for(std::size_t i = 0; i < patches.size(); i += stride)
   {
     if(!patches.patch_valid[i])
       continue;
-    std::vector<Weighted_sample> samples;
+    probed.emplace_back();
     for(std::size_t k = patches.sample_offset[i]; k < patches.sample_offset[i + 1]; ++k)
     {
       const Patch_point& p = patches.samples[k];
-      samples.push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
+      probed.back().push_back(Weighted_sample{p.u, p.v, p.h, 1.f});
     }
-    (is_height_field_of_frame(samples, radius, spacing) ? probed : not_height_fields).push_back(std::move(samples));
   }
-  // a scan whose every probe turns away from its frame has no better ones to choose by
-  if(probed.empty())
-    probed.swap(not_height_fields);
+  // the height fields, in their order, choose; a scan whose every probe turns away from its frame has no
+  // better ones to choose by and keeps them all
+  const auto height_fields_end =
+      std::stable_partition(probed.begin(), probed.end(), [&](const std::vector<Weighted_sample>& samples) {
+        return is_height_field_of_frame(samples, radius, spacing);
+      });
+  if(height_fields_end != probed.begin())
+    probed.erase(height_fields_end, probed.end());
   for(double l : kernel_lengths)
     for(double g : kernel_nuggets)
     {
