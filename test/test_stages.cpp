@@ -3073,6 +3073,77 @@ TEST(Projection, TheFarSideOfAThinWallIsNotAveragedIn)
   EXPECT_LT(e.worst_normal, 0.01); // every normal within 8 degrees of the outer side's
 }
 
+// Two planar patches through the origin, one facing z and one tilted by 1 radian, whose fields do not overlap:
+// the first's valid bins are at u in [0.075, 0.125], the second's at u in [-0.125, -0.075] of its own frame.
+// A point that both cover (over the first's bins and the second's) is moved by the first pass to the mean of
+// its two projections, between the two fields, where neither covers it: the projection says so (false)
+// instead of returning true without writing its point and normal (until session 45: 37% of such points
+// came back "projected" with whatever the caller's variables held).
+TEST(Projection, APointMovedBetweenFieldsIsNotProjected)
+{
+  Patch_set ps;
+  std::vector<Vec3> centres;
+  for(int k = 0; k < 2; ++k)
+  {
+    const double tilt = k == 0 ? 0. : 1.;
+    Local_frame f;
+    f.status = Fit_status::stable;
+    f.n = Vec3(std::sin(tilt), 0, std::cos(tilt));
+    f.t1 = Vec3(std::cos(tilt), 0, -std::sin(tilt));
+    f.t2 = Vec3::UnitY();
+    ps.frames.push_back(f);
+    ps.patch_valid.push_back(1);
+    centres.push_back(f.origin);
+  }
+  const Point_index index(centres);
+  Super_resolved_surface s;
+  s.patches = &ps;
+  s.centres = &index;
+  s.grid.side = 6;
+  s.grid.bin_width = 0.05;
+  s.sigma = 0.1;
+  const int m = s.grid.side;
+  s.heights.assign(2 * s.grid.size(), 0.f);
+  s.bin_valid.assign(2 * s.grid.size(), 0);
+  s.patch_valid = ps.patch_valid;
+  for(int b = 0; b < m; ++b)
+    for(int a : {0, 1})
+    {
+      s.bin_valid[(m - 1 - a) * m + b] = 1;       // the first patch: the two last rows in u
+      s.bin_valid[s.grid.size() + a * m + b] = 1; // the second: the two first
+    }
+  Super_resolved_surface::Workspace ws;
+  auto project = [&](const Vec3& q, Vec3& p, Vec3& n) {
+    p = n = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+    return s.project(q, p, n, ws, Vec3::UnitZ());
+  };
+  Vec3 p, n;
+  // over the first field only: onto its plane
+  ASSERT_TRUE(project(Vec3(0.1, 0.01, 0.02), p, n));
+  EXPECT_NEAR(p.z(), 0., 1e-12);
+  EXPECT_NEAR(n.z(), 1., 1e-9);
+  // over both fields (projections (0.1, 0, 0) and about (-0.05, 0, 0.08)): their mean is over neither
+  EXPECT_FALSE(project(Vec3(0.1, 0., 0.18), p, n));
+  // and wherever the projection says true, it wrote its point and normal
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> U(-0.15, 0.2);
+  int projected = 0, refused = 0;
+  for(int i = 0; i < 5000; ++i)
+  {
+    const Vec3 q(0.1 + 0.3 * U(rng), 0.1 * U(rng), 0.18 + 0.3 * U(rng));
+    if(!project(q, p, n))
+    {
+      ++refused;
+      continue;
+    }
+    ++projected;
+    ASSERT_TRUE(p.allFinite() && n.allFinite()) << "q = " << q.transpose();
+  }
+  std::printf("projected %d, refused %d of 5000\n", projected, refused);
+  EXPECT_GT(projected, 1000);
+  EXPECT_GT(refused, 1000);
+}
+
 TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
 {
   // Each patch's fine field of a sphere carries an error of its own (an offset and a bin-by-bin part,

@@ -101,7 +101,8 @@ struct Super_resolved_surface
     std::vector<double> w0, w;
   };
 
-  /// Projects q onto the super-resolved surface; false where no patch covers q. The patches combined are
+  /// Projects q onto the super-resolved surface; false where no patch covers q, or none covers the point
+  /// that the first of the two passes moves it to (a mean of fields that do not overlap). The patches combined are
   /// those of the `k` nearest centres whose frames face the way of `facing` (normals at less than 90
   /// degrees; the pipeline gives the normal of the cell the candidate comes from), so that the two sides of
   /// a part a few spacings thick are not averaged: the far side's centres can be nearer than the own side's.
@@ -111,7 +112,6 @@ struct Super_resolved_surface
     Vec3 q = q0;
     const double inv2s2 = 1. / (2. * sigma * sigma);
     const double eps = 1e-6 * sigma;
-    bool ok = false;
     for(int outer = 0; outer < 2; ++outer)
     {
       const bool last = outer == 1;
@@ -132,7 +132,7 @@ struct Super_resolved_surface
         ws.w0.push_back((c - q).squaredNorm());
       }
       if(ws.proj.empty())
-        return ok;
+        return false; // none covers q, or none covers where the first pass moved it (between fields)
       // Gaussian proximity weights relative to the nearest patch (weight 1), so that none underflows
       // far from every patch
       const double d2min = *std::min_element(ws.w0.begin(), ws.w0.end());
@@ -169,7 +169,6 @@ struct Super_resolved_surface
           n = patches->frames[ws.near.front().first].n;
         normal = n.normalized();
       }
-      ok = true;
     }
     out = q;
     return out.allFinite() && normal.allFinite();
