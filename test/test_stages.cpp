@@ -3144,6 +3144,56 @@ TEST(Projection, APointMovedBetweenFieldsIsNotProjected)
   EXPECT_GT(refused, 1000);
 }
 
+// Three patches facing z, each with a flat field over its whole grid: A (its plane at z = 0.02) and C at x = 1
+// (z = 0.01) are no height fields of their frames (an own sample 0.2 off the plane within the patch radius,
+// as on the rim of a thin part), B beside A (z = 0) is one. Near A and B the projection combines B alone;
+// near C, which no height field covers, C. With every patch (before session 45) A pulls the points off B's
+// plane.
+TEST(Projection, PatchesThatAreNoHeightFieldAreLeftOutWhereOthersCover)
+{
+  const double radius = 0.15, spacing = 0.05;
+  Patch_set ps;
+  std::vector<Vec3> centres;
+  const Vec3 origins[] = {Vec3(0, 0, 0.02), Vec3(0.01, 0, 0), Vec3(1, 0, 0.01)};
+  ps.sample_offset.push_back(0);
+  for(int k = 0; k < 3; ++k)
+  {
+    Local_frame f;
+    f.status = Fit_status::stable;
+    f.origin = origins[k];
+    ps.frames.push_back(f);
+    ps.patch_valid.push_back(1);
+    centres.push_back(f.origin);
+    ps.samples.push_back(Patch_point{0.f, 0.f, 0.f});
+    ps.samples.push_back(Patch_point{0.05f, 0.02f, k == 1 ? 0.01f : 0.2f});
+    ps.sample_offset.push_back(ps.samples.size());
+  }
+  const Point_index index(centres);
+  Super_resolved_surface s;
+  s.patches = &ps;
+  s.centres = &index;
+  s.grid.side = 6;
+  s.grid.bin_width = 2 * radius / s.grid.side;
+  s.sigma = 0.1;
+  s.heights.assign(3 * s.grid.size(), 0.f);
+  s.bin_valid.assign(3 * s.grid.size(), 1);
+  s.patch_valid = ps.patch_valid;
+  s.height_field = height_fields_of_frames(ps, radius, spacing);
+  ASSERT_EQ(s.height_field, (std::vector<std::uint8_t>{0, 1, 0}));
+  Super_resolved_surface::Workspace ws;
+  Vec3 p, n;
+  for(const Vec3& q : {Vec3(0, 0, 0.03), Vec3(0.05, -0.03, -0.02), Vec3(-0.05, 0.04, 0.01)})
+  {
+    ASSERT_TRUE(s.project(q, p, n, ws, Vec3::UnitZ()));
+    EXPECT_NEAR(p.z(), 0., 1e-9) << "q = " << q.transpose(); // B's plane, not between A's and B's
+  }
+  ASSERT_TRUE(s.project(Vec3(1.02, 0.01, 0.05), p, n, ws, Vec3::UnitZ()));
+  EXPECT_NEAR(p.z(), 0.01, 1e-9); // C's plane: no height field covers it
+  s.height_field.clear();         // every patch, as before session 45: A pulls the points near it off B's plane
+  ASSERT_TRUE(s.project(Vec3(0, 0, 0.03), p, n, ws, Vec3::UnitZ()));
+  EXPECT_GT(p.z(), 0.005);
+}
+
 TEST(Projection, WideProximityWeightsAverageThePatchesIndependentErrors)
 {
   // Each patch's fine field of a sphere carries an error of its own (an offset and a bin-by-bin part,

@@ -720,12 +720,38 @@ constexpr double height_field_max_offset = 1.5;
 /// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within
 /// height_field_max_offset spacings of its plane: no sample of the surface turning away from the frame
 /// (a thin part of the object, 2 to 3 spacings thick, seen from its side) lies within the patch radius.
-inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples, double radius, double spacing)
+template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
+bool is_height_field_of_frame(Iterator first, Iterator last, double radius, double spacing,
+                              double max_offset = height_field_max_offset)
 {
-  for(const Weighted_sample& s : samples)
-    if(s.u * s.u + s.v * s.v <= radius * radius && std::abs(s.h) > height_field_max_offset * spacing)
+  for(; first != last; ++first)
+    if(first->u * first->u + first->v * first->v <= radius * radius && std::abs(first->h) > max_offset * spacing)
       return false;
   return true;
+}
+inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples, double radius, double spacing)
+{
+  return is_height_field_of_frame(samples.begin(), samples.end(), radius, spacing);
+}
+
+/// How far, in input spacings, an own sample within the patch radius may lie off its patch's frame for the
+/// projection to prefer the patch (height_fields_of_frames()): twice the kernel's bound. Beyond it the
+/// surface turns back within the patch (the rim of an ear, the tip of a trunk), and the field models none
+/// of it; between 1.5 and 3 spacings are the rounded edges of a box, whose fields are the surface (session 45:
+/// at 1.5 spacings the projection without them made a rounded cube 18% less accurate and a rod 8%).
+constexpr double projection_height_field_offset = 3.;
+
+/// Per patch of `patches` (radius `radius`), 1 where it is valid and a height field of its frame within
+/// projection_height_field_offset spacings (is_height_field_of_frame() on its own samples), else 0: the
+/// patches the projection prefers (Super_resolved_surface::height_field).
+inline std::vector<std::uint8_t> height_fields_of_frames(const Patch_set& patches, double radius, double spacing)
+{
+  std::vector<std::uint8_t> out(patches.size(), 0);
+  for(std::size_t i = 0; i < patches.size(); ++i)
+    out[i] = patches.patch_valid[i] && is_height_field_of_frame(patches.samples.begin() + patches.sample_offset[i],
+                                                                patches.samples.begin() + patches.sample_offset[i + 1],
+                                                                radius, spacing, projection_height_field_offset);
+  return out;
 }
 
 /// The kernel for the fine fields of `patches`: the length (0.5 to 4 times `spacing`) and nugget

@@ -597,6 +597,7 @@ private:
     surface.centres = &index;
     surface.grid = sr_grid(s.patch_radius, s.sr_side);
     surface.sigma = proximity_scale(patches.lr_grid.bin_width);
+    surface.height_field = height_fields_of_frames(patches, s.patch_radius, spacing);
     const int nsr = surface.grid.size();
     surface.heights.assign(n * nsr, 0.f);
     surface.bin_valid.assign(n * nsr, 0);

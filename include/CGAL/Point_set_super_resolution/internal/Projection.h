@@ -54,6 +54,10 @@ struct Super_resolved_surface
   /// per patch, the anisotropy of the kernel its field was fitted with (stage 4; empty without a kernel):
   /// the merge (stage 4b) fits with it again
   std::vector<Kernel_anisotropy> anisotropy;
+  /// per patch, whether it is a height field of its frame (is_height_field_of_frame(): no own sample within
+  /// the patch radius far off its plane); the projection combines those where they cover the point (all
+  /// patches when empty)
+  std::vector<std::uint8_t> height_field;
   double sigma = 0;    ///< scale of the proximity weights (proximity_scale())
   unsigned int k = 16; ///< nearest input points whose patches are combined per projection (8 until session 24)
 
@@ -101,35 +105,52 @@ struct Super_resolved_surface
     std::vector<double> w0, w;
   };
 
+  /// The projections of q onto the patches of `ws.near` that project() combines (into `ws.proj`, their
+  /// normals into `ws.nrm` with `normals`, their centres' squared distances to q into `ws.w0`): the valid,
+  /// combined ones facing the way of `facing`, and with `height_fields_only` those that are height fields.
+  void project_on_patches(const Vec3& q, const Vec3& facing, bool normals, bool height_fields_only, Workspace& ws) const
+  {
+    ws.proj.clear();
+    ws.nrm.clear();
+    ws.w0.clear();
+    for(const auto& nd : ws.near)
+    {
+      if(!patch_valid[nd.first] || (!combined.empty() && !combined[nd.first]) ||
+         patches->frames[nd.first].n.dot(facing) < 0 || (height_fields_only && !height_field[nd.first]))
+        continue;
+      Vec3 p, n;
+      if(!project_on_patch(nd.first, q, p, normals ? &n : nullptr))
+        continue;
+      ws.proj.push_back(p);
+      ws.nrm.push_back(n);
+      ws.w0.push_back((patches->frames[nd.first].origin - q).squaredNorm());
+    }
+  }
+
   /// Projects q onto the super-resolved surface; false where no patch covers q, or none covers the point
   /// that the first of the two passes moves it to (a mean of fields that do not overlap). The patches combined are
   /// those of the `k` nearest centres whose frames face the way of `facing` (normals at less than 90
   /// degrees; the pipeline gives the normal of the cell the candidate comes from), so that the two sides of
   /// a part a few spacings thick are not averaged: the far side's centres can be nearer than the own side's.
+  /// Of those, the height fields of their frames (`height_field`) where one covers q: a patch on a part
+  /// that turns back within its radius (the rim of a thin part) has a field that models none of it, and
+  /// CGAL's elephant, whose ears, trunk and tail are 1 to 3 spacings thick, was 4 to 6% less accurate with
+  /// them averaged in (doc/results.md, session 45).
   bool project(const Vec3& q0, Vec3& out, Vec3& normal, Workspace& ws, const Vec3& facing) const
   {
     centres->knn_query(q0, k, ws.near);
     Vec3 q = q0;
     const double inv2s2 = 1. / (2. * sigma * sigma);
     const double eps = 1e-6 * sigma;
+    bool height_fields_only = !height_field.empty();
     for(int outer = 0; outer < 2; ++outer)
     {
       const bool last = outer == 1;
-      ws.proj.clear();
-      ws.nrm.clear();
-      ws.w0.clear();
-      for(const auto& nd : ws.near)
+      project_on_patches(q, facing, last, height_fields_only, ws);
+      if(ws.proj.empty() && height_fields_only && !last)
       {
-        if(!patch_valid[nd.first] || (!combined.empty() && !combined[nd.first]) ||
-           patches->frames[nd.first].n.dot(facing) < 0)
-          continue;
-        Vec3 p, n;
-        if(!project_on_patch(nd.first, q, p, last ? &n : nullptr))
-          continue;
-        const Vec3 c = patches->frames[nd.first].origin;
-        ws.proj.push_back(p);
-        ws.nrm.push_back(n);
-        ws.w0.push_back((c - q).squaredNorm());
+        height_fields_only = false; // no height field covers q: every patch facing its way, for both passes
+        project_on_patches(q, facing, last, false, ws);
       }
       if(ws.proj.empty())
         return false; // none covers q, or none covers where the first pass moved it (between fields)
