@@ -167,9 +167,11 @@ TEST(PeakMemory, MeasuresATouchedAllocation)
 }
 
 // The memory guard's estimate (issue 4) against what a run really takes: never below it, and not so far
-// above that the guard refuses runs that would fit: within 1.5 times (issue 12; the output's size is
+// above that the guard refuses runs that would fit: within 1.6 times (issue 12; the output's size is
 // known before the run, one point per fine bin over the surface; with the bound of 1.3 n (m_sr / m_lr)^2
-// points it took before, a default 20,000-point knurled torus was estimated at 0.29 GiB, now 0.23).
+// points it took before, a default 20,000-point knurled torus was estimated at 0.29 GiB, now 0.23). The
+// peak of the same run moves with the threads' timing (the allocator's arenas): without the merge 62 to 65
+// MB against an estimate of 95 (1.46 to 1.53; session 45's CI, under ctest -j 2, failed a bound of 1.5).
 TEST(PeakMemory, QsrEstimateBoundsItsPeak)
 {
   auto shape = psr::make_shape("knurled-torus", 0.05, 0.004);
@@ -191,7 +193,7 @@ TEST(PeakMemory, QsrEstimateBoundsItsPeak)
     std::printf("output %zu points%s: peak %.0f MB, estimate %.0f MB\n", out.size(),
                 o.merge_similar_samples ? "" : " without the merge", peak / 1e6, report.estimated_memory_bytes / 1e6);
     EXPECT_GT(report.estimated_memory_bytes, peak);
-    EXPECT_LT(report.estimated_memory_bytes, 1.5 * peak);
+    EXPECT_LT(report.estimated_memory_bytes, 1.6 * peak);
   }
 }
 
