@@ -717,8 +717,9 @@ inline bool is_smoothest_kernel(const Kernel_parameters& kp, double spacing)
 /// patch to be a height field of its frame, one whose kernel's leave-one-out errors can choose the kernel.
 constexpr double height_field_max_offset = 1.5;
 
-/// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within
-/// height_field_max_offset spacings of its plane: no sample of the surface turning away from the frame
+/// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within `max_offset`
+/// spacings of its plane (the kernel's choice: height_field_max_offset; the projection's:
+/// projection_height_field_offset): no sample of the surface turning away from the frame
 /// (a thin part of the object, 2 to 3 spacings thick, seen from its side) lies within the patch radius.
 template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
 bool is_height_field_of_frame(Iterator first, Iterator last, double radius, double spacing,
