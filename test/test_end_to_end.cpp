@@ -256,6 +256,37 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
             1.03 * evaluate("smooth-torus", 4000, 4., no_waves).qsr.accuracy);
 }
 
+// Issue 9's goal on the textured mesh: the 8-vertex cube under the egg-crate texture (4,000 points, 3 spacings
+// per period, 0.01% noise), whose 90-degree edges were where its error was (65% of it within 1.5 spacings of an
+// edge, every field 2.4 times less accurate there; doc/results.md, session 46). Across a crease the fine
+// fields take a shorter kernel (patch_kernel_length()); without it the cube was 0.59 of RIMLS, with it 0.50.
+TEST(EndToEnd, TexturedCubeIsHalfAsFarFromTheSurfaceAsTheBestClassicalMethod)
+{
+  const std::string path = testing::TempDir() + "psr_egg_crate_cube.off";
+  {
+    std::ofstream off(path);
+    off << "OFF\n8 6 0\n";
+    for(int z : {-1, 1})
+      for(int y : {-1, 1})
+        for(int x : {-1, 1})
+          off << x << ' ' << y << ' ' << z << '\n';
+    off << "4 0 2 3 1\n4 4 5 7 6\n4 0 1 5 4\n4 2 6 7 3\n4 0 4 6 2\n4 1 3 7 5\n";
+  }
+  const Outcome o = evaluate("mesh:" + path, 4000, 3., {}, 0.0001, true);
+  psr::Qsr_options no_creases;
+  no_creases.evaluation.crease_kernel = false;
+  const Outcome without = evaluate("mesh:" + path, 4000, 3., no_creases);
+  std::remove(path.c_str());
+  const double ratio = o.qsr.accuracy / o.best_classical.accuracy;
+  std::printf("egg-crate cube: accuracy %.3g against %.3g (%s): %.2f; without the creases' kernel %.3g (%.2f); "
+              "coverage %.3g (EAR %.3g)\n",
+              o.qsr.accuracy, o.best_classical.accuracy, o.best_classical_name.c_str(), ratio, without.qsr.accuracy,
+              without.qsr.accuracy / o.best_classical.accuracy, o.qsr.coverage, o.ear.coverage);
+  EXPECT_LT(ratio, 0.55);
+  EXPECT_LT(o.qsr.accuracy, 0.9 * without.qsr.accuracy);
+  EXPECT_LT(o.qsr.coverage, 1.05 * o.ear.coverage);
+}
+
 // A similar patch that does not make a patch more accurate must not be used. The similar patches'
 // samples as the kernel's prior mean, admitted patch by patch by leave-one-out, made the untextured torus
 // 12% less accurate at 0.01% noise and 28% at 0.1% (10,000 points, doc/results.md, session 12), and

@@ -2017,6 +2017,121 @@ TEST(PatchSynthesis, PatchesThatAreNoHeightFieldDoNotChooseTheKernel)
   EXPECT_TRUE(is_height_field_of_frame({}, r, spacing));
 }
 
+// A crease (two planes meeting at a right angle, seen from their bisector, under the egg-crate texture a
+// third of a spacing high) is told from a rounded edge of the same turn, from the texture alone and from a
+// tilted plane: crease_ratio() is the kink's gain over a smooth bend, has_crease() adds the offset off the frame.
+namespace {
+std::vector<Weighted_sample> patch_samples(const std::function<double(double, double)>& h, double radius, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.35, 0.35);
+  std::normal_distribution<double> noise(0., 0.01);
+  std::vector<Weighted_sample> out;
+  const int m = int(std::ceil(radius));
+  for(int a = -m; a <= m; ++a)
+    for(int b = -m; b <= m; ++b)
+    {
+      const double u = a + jitter(rng), v = b + jitter(rng);
+      if(u * u + v * v <= radius * radius)
+        out.push_back(Weighted_sample{float(u), float(v), float(h(u, v) + noise(rng)), 1.f});
+    }
+  return out;
+}
+} // namespace
+
+TEST(PatchSynthesis, CreaseRatioTellsACreaseFromARoundedEdgeAndATexture)
+{
+  const double radius = 4.45, spacing = 1.; // the egg-crate cube's patch radius, in spacings
+  const auto texture = [](double u, double v) { return std::cos(2 * pi * u / 3.) * std::cos(2 * pi * v / 3.) / 3.; };
+  const double c = std::cos(0.5), s = std::sin(0.5);
+  const auto across = [=](double u, double v) { return u * c + v * s - 0.8; }; // a line off the centre
+  struct Surface
+  {
+    const char* name;
+    std::function<double(double, double)> h;
+    double low, high; // the bounds asserted on crease_ratio()
+    bool crease;      // has_crease()
+  };
+  const std::vector<Surface> surfaces = {
+      // measured 3.2 to 3.6 and 2.4 to 2.7 over the three samplings
+      {"crease", [&](double u, double v) { return -std::abs(across(u, v)); }, 2.8, 1e9, true},
+      {"textured crease", [&](double u, double v) { return -std::abs(across(u, v)) + texture(u, v); }, 2.1, 1e9, false},
+      // measured 1.2 to 1.4, 1.1 to 1.2, 1.05 to 1.15, 1.05 to 1.2
+      {"edge rounded over 2 spacings",
+       [&](double u, double v) { return 2. - std::hypot(across(u, v), 2.) + texture(u, v); }, 1., 1.7, false},
+      {"edge rounded over 3 spacings",
+       [&](double u, double v) { return 3. - std::hypot(across(u, v), 3.) + texture(u, v); }, 1., 1.5, false},
+      {"texture", texture, 1., 1.5, false},
+      {"tilted plane", [&](double u, double v) { return 0.3 * u - 0.2 * v; }, 1., 1.5, false},
+  };
+  for(const Surface& f : surfaces)
+    for(unsigned seed = 1; seed <= 3; ++seed)
+    {
+      const std::vector<Weighted_sample> samples = patch_samples(f.h, radius, seed);
+      const double ratio = crease_ratio(samples.begin(), samples.end(), radius);
+      std::printf("%s (sampling %u): crease ratio %.2f\n", f.name, seed, ratio);
+      EXPECT_GE(ratio, f.low) << f.name << ", sampling " << seed;
+      EXPECT_LE(ratio, f.high) << f.name << ", sampling " << seed;
+      if(f.crease || f.high < crease_min_ratio)
+        EXPECT_EQ(has_crease(samples.begin(), samples.end(), radius, spacing), f.crease) << f.name;
+    }
+  // the offset: a crease whose sides stay within crease_min_offset of the frame is none
+  const auto shallow = [&](double u, double v) { return -0.1 * std::abs(across(u, v)); };
+  const std::vector<Weighted_sample> samples = patch_samples(shallow, radius, 1);
+  EXPECT_GT(crease_ratio(samples.begin(), samples.end(), radius), crease_min_ratio);
+  EXPECT_FALSE(has_crease(samples.begin(), samples.end(), radius, spacing));
+  EXPECT_EQ(crease_ratio(samples.begin(), samples.begin() + 10, radius), 1.); // too few samples
+}
+
+// Across a crease the fine field's kernel is shorter (patch_kernel_length()): the field follows the crease
+// more closely than with the kernel the whole scan chose; elsewhere the field is the same to the bit.
+TEST(PatchSynthesis, AShorterKernelAcrossACreaseFitsItAndChangesNothingElsewhere)
+{
+  const double radius = 4.25, spacing = 1.;
+  Grid_geometry g;
+  g.side = 17;
+  g.bin_width = 0.5 * spacing; // 4x
+  const double c = std::cos(0.5), s = std::sin(0.5);
+  const auto crease = [=](double u, double v) { return -std::abs(u * c + v * s - 0.8); };
+  const auto rounded = [=](double u, double v) { return 3. - std::hypot(u * c + v * s - 0.8, 3.); };
+  Kernel_parameters kp;
+  kp.length = spacing;
+  kp.nugget = 0.01;
+  kp.spacing = spacing;
+  const auto field_error = [&](const std::function<double(double, double)>& h, bool creases, unsigned seed,
+                               Height_field& field) {
+    Kernel_parameters k = kp;
+    k.creases = creases;
+    const std::vector<Weighted_sample> samples = patch_samples(h, radius + 3., seed);
+    Height_field_workspace ws;
+    kernel_field(samples, samples.size(), g, k, false, field, ws);
+    double e = 0;
+    int count = 0;
+    for(int a = 0; a < g.side; ++a)
+      for(int b = 0; b < g.side; ++b)
+        if(field.valid[a * g.side + b] && std::hypot(g.centre(a), g.centre(b)) <= radius)
+        {
+          e += std::pow(field.height[a * g.side + b] - h(g.centre(a), g.centre(b)), 2);
+          ++count;
+        }
+    EXPECT_GT(count, 200);
+    return std::sqrt(e / std::max(count, 1));
+  };
+  for(unsigned seed = 1; seed <= 3; ++seed)
+  {
+    Height_field shorter, chosen;
+    const double e_shorter = field_error(crease, true, seed, shorter);
+    const double e_chosen = field_error(crease, false, seed, chosen);
+    std::printf("crease, sampling %u: field error %.4f with the shorter kernel, %.4f without\n", seed, e_shorter,
+                e_chosen);
+    EXPECT_LT(e_shorter, 0.9 * e_chosen);
+    Height_field rounded_creases, rounded_plain;
+    field_error(rounded, true, seed, rounded_creases);
+    field_error(rounded, false, seed, rounded_plain);
+    EXPECT_EQ(rounded_creases.height, rounded_plain.height);
+  }
+}
+
 // The goal the notes set: on a sinusoid sampled at 5 to 10 points per period, the super-resolved
 // heights with similar patches beat the same patch alone at the same grid. The patch's own kernel field
 // refitted with the samples of its most similar patches, found in every orientation and

@@ -137,7 +137,8 @@ struct Kernel_parameters
   double nugget = 1e-4;
   bool anisotropic = true; ///< per patch, a kernel longer along the detail's ridges (choose_anisotropy())
   bool waves = true;       ///< per patch, the plane waves of a periodic detail in the kernel (choose_waves())
-  double spacing = 0;      ///< the input's average spacing (the band of the waves)
+  double spacing = 0;      ///< the input's average spacing (the band of the waves, the crease test's unit)
+  bool creases = true;     ///< per patch, a shorter kernel across a crease (patch_kernel_length())
   /// the own samples within `radius + reach * length` of the centre (in both coordinates) enter the
   /// field: 3 rather than 2 lengths gives the polynomial and the waves more samples beyond the grid's
   /// edge, where the field has the fewest (4,000 points at 0.1% noise: every shape 1 to 6% more accurate,
@@ -631,6 +632,102 @@ struct Leave_one_out_check
   std::size_t count = 0;
 };
 
+/// How far, in input spacings, a sample within the patch radius may lie off its patch's frame for the
+/// patch to be a height field of its frame, one whose kernel's leave-one-out errors can choose the kernel.
+constexpr double height_field_max_offset = 1.5;
+
+/// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within `max_offset`
+/// spacings of its plane (the kernel's choice: height_field_max_offset; the projection's:
+/// projection_height_field_offset): no sample of the surface turning away from the frame
+/// (a thin part of the object, 2 to 3 spacings thick, seen from its side) lies within the patch radius.
+template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
+bool is_height_field_of_frame(Iterator first, Iterator last, double radius, double spacing,
+                              double max_offset = height_field_max_offset)
+{
+  for(; first != last; ++first)
+    if(first->u * first->u + first->v * first->v <= radius * radius && std::abs(first->h) > max_offset * spacing)
+      return false;
+  return true;
+}
+inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples, double radius, double spacing)
+{
+  return is_height_field_of_frame(samples.begin(), samples.end(), radius, spacing);
+}
+
+/// A crease's test (has_crease()): an own sample more than `crease_min_offset` input spacings off the
+/// patch's frame, and a kink across the patch that explains `crease_min_ratio` times the residual a smooth
+/// bend leaves (crease_ratio()). Where it holds the fine field's kernel is `crease_kernel_factor` times as
+/// long. On the 8-vertex egg-crate cube (4,000 points, 3 spacings per period, 0.01% noise) every patch's field
+/// was 2.4 times less accurate within a spacing of an edge than on a face, and a kernel shortened everywhere
+/// to 0.8 of the one chosen took the cube from 0.59 to 0.50 of RIMLS's error but cost the bumpy sphere 28%; the
+/// offset alone also takes the bends of rounded edges (a rounded box 36% worse), the kink's ratio alone some
+/// texture patches of the knurled torus (doc/results.md, session 46).
+constexpr double crease_min_offset = 0.7;
+constexpr double crease_min_ratio = 2.5;
+constexpr double crease_kernel_factor = 0.7;
+
+/// How much better a kink than a smooth bend explains the own samples of a patch: the largest ratio, over
+/// lines across the patch (8 directions, 5 offsets from -radius/2 to radius/2), of the residual sum of
+/// squares of the heights fitted by `1, u, v, t^2` to that of the fit by `1, u, v, t^2, |t|`, `t` the signed
+/// distance to the line; samples (u, v, h) within `radius` of the centre. 1 for under 16 samples. A patch
+/// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1.
+template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
+double crease_ratio(Iterator first, Iterator last, double radius)
+{
+  std::vector<std::array<double, 3>> points;
+  for(; first != last; ++first)
+    if(first->u * first->u + first->v * first->v <= radius * radius)
+      points.push_back({double(first->u) / radius, double(first->v) / radius, double(first->h)});
+  if(points.size() < 16)
+    return 1.;
+  double best = 1.;
+  for(int d = 0; d < 16; ++d)
+  {
+    const double angle = d * CGAL_PI / 16., c = std::cos(angle), sn = std::sin(angle);
+    for(int o = -4; o <= 4; ++o)
+    {
+      Eigen::Matrix<double, 5, 5> a = Eigen::Matrix<double, 5, 5>::Zero();
+      Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
+      double hh = 0;
+      for(const std::array<double, 3>& p : points)
+      {
+        const double t = p[0] * c + p[1] * sn - 0.125 * o;
+        Eigen::Matrix<double, 5, 1> x;
+        x << 1., p[0], p[1], t * t, std::abs(t);
+        a.noalias() += x * x.transpose();
+        b += x * p[2];
+        hh += p[2] * p[2];
+      }
+      const auto residual = [&](int k) {
+        const Eigen::VectorXd bk = b.head(k);
+        const Eigen::VectorXd solution = a.topLeftCorner(k, k).ldlt().solve(bk);
+        return std::max(1e-300, hh - solution.dot(bk));
+      };
+      const double bend = residual(4), kink = residual(5);
+      if(std::isfinite(bend) && std::isfinite(kink))
+        best = std::max(best, bend / kink);
+    }
+  }
+  return best;
+}
+
+/// Whether the own samples of a patch of radius `radius` cross a crease (see crease_min_offset): one of them
+/// lies more than crease_min_offset spacings off the frame and crease_ratio() exceeds crease_min_ratio.
+template <class Iterator> bool has_crease(Iterator first, Iterator last, double radius, double spacing)
+{
+  return !is_height_field_of_frame(first, last, radius, spacing, crease_min_offset) &&
+         crease_ratio(first, last, radius) > crease_min_ratio;
+}
+
+/// The kernel length for the fit of a patch whose own samples are `[first, last)`: `kp.length`, times
+/// crease_kernel_factor where `kp.creases` and they cross a crease (has_crease()).
+template <class Iterator>
+double patch_kernel_length(const Kernel_parameters& kp, Iterator first, Iterator last, double radius)
+{
+  return kp.creases && kp.spacing > 0 && has_crease(first, last, radius, kp.spacing) ? crease_kernel_factor * kp.length
+                                                                                     : kp.length;
+}
+
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
 /// field of its similar patches' samples `samples[n_own, end)` as prior mean where that predicts its own
 /// samples better (leave-one-out, closed form, over those within half the patch radius; the comparison
@@ -658,11 +755,11 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   }
   bool prior_everywhere = true;
   Kernel_heights kh;
-  kh.length = kp.length;
+  kh.length = patch_kernel_length(kp, samples.begin(), samples.begin() + n_own, radius);
   kh.nugget = kp.nugget;
   // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
   const double edge = radius - 0.5 * grid.bin_width;
-  const double extent = radius + kp.reach * kp.length; // of the samples taken, and of the waves' search
+  const double extent = radius + kp.reach * kh.length; // of the samples taken, and of the waves' search
   const auto prior_at = [&](double u, double v) {
     double H = 0;
     if(has_prior && !prior.interpolate(std::max(-edge, std::min(edge, u)), std::max(-edge, std::min(edge, v)), H) &&
@@ -711,28 +808,6 @@ inline bool is_smoothest_kernel(const Kernel_parameters& kp, double spacing)
 {
   return kp.length >= kernel_lengths[std::size(kernel_lengths) - 1] * spacing * (1. - 1e-9) ||
          kp.nugget >= kernel_nuggets[std::size(kernel_nuggets) - 1];
-}
-
-/// How far, in input spacings, a sample within the patch radius may lie off its patch's frame for the
-/// patch to be a height field of its frame, one whose kernel's leave-one-out errors can choose the kernel.
-constexpr double height_field_max_offset = 1.5;
-
-/// Whether the samples of a patch of radius `radius`, lifted into its frame, stay within `max_offset`
-/// spacings of its plane (the kernel's choice: height_field_max_offset; the projection's:
-/// projection_height_field_offset): no sample of the surface turning away from the frame
-/// (a thin part of the object, 2 to 3 spacings thick, seen from its side) lies within the patch radius.
-template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
-bool is_height_field_of_frame(Iterator first, Iterator last, double radius, double spacing,
-                              double max_offset = height_field_max_offset)
-{
-  for(; first != last; ++first)
-    if(first->u * first->u + first->v * first->v <= radius * radius && std::abs(first->h) > max_offset * spacing)
-      return false;
-  return true;
-}
-inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples, double radius, double spacing)
-{
-  return is_height_field_of_frame(samples.begin(), samples.end(), radius, spacing);
 }
 
 /// How far, in input spacings, an own sample within the patch radius may lie off its patch's frame for the

@@ -577,6 +577,7 @@ private:
       s.kernel = choose_kernel(patches, s.patch_radius, spacing, 150);
     s.kernel.anisotropic = s.anisotropic_kernel;
     s.kernel.waves = s.wave_kernel;
+    s.kernel.creases = s.crease_kernel;
     report.kernel_length = s.kernel.length;
     report.kernel_nugget = s.kernel.length > 0 ? s.kernel.nugget : 0.;
     because("kernel", s.kernel_heights

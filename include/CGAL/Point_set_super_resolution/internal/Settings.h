@@ -62,6 +62,7 @@ struct Settings
   bool kernel_heights = true;        // fine fields by kernel regression (else local linear, similar patches merged)
   bool anisotropic_kernel = true;    // the kernel longer along one-directional detail (ablation: false)
   bool wave_kernel = true;           // the waves of a periodic detail in the kernel (ablation: false)
+  bool crease_kernel = true;         // a shorter kernel across a crease (ablation: false)
   bool base_frames = true;           // quadrics fitted over three patch radii (ablation: false, over one)
   bool similar_prior = false;        // the similar patches' samples as the kernel's prior mean (ablation: true)
   bool merge_similar_samples = true; // stage 4b: fine fields refitted with the similar patches' samples
@@ -163,6 +164,7 @@ template <typename ConcurrencyTag, typename NamedParameters> Settings read_setti
   s.kernel_heights = e.kernel_heights;
   s.anisotropic_kernel = e.anisotropic_kernel;
   s.wave_kernel = e.wave_kernel;
+  s.crease_kernel = e.crease_kernel;
   s.base_frames = e.base_frames;
   s.similar_prior = e.similar_prior;
   s.observer = e.observer;

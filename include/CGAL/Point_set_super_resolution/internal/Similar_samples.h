@@ -1019,9 +1019,13 @@ private:
     // samples took four more factorisations per ridged patch for the same fields (sinusoids at 4,000
     // points: 100 -> 42 s, accuracy within 0.6%; doc/results.md, session 26)
     const Kernel_anisotropy* anisotropy = surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i];
+    // the kernel's length for this patch, from its own samples (shorter across a crease), in both fits
+    Kernel_parameters patch_kp = kp;
+    patch_kp.length = patch_kernel_length(kp, w.samples.begin(), w.samples.begin() + own_kept, half);
+    patch_kp.creases = false;
     Leave_one_out_check check;
     check.tested = own_kept;
-    kernel_field(w.samples, w.samples.size(), g, kp, robust, w.field, w.hw, anisotropy, nullptr, &check);
+    kernel_field(w.samples, w.samples.size(), g, patch_kp, robust, w.field, w.hw, anisotropy, nullptr, &check);
     if(w.field.valid.size() != static_cast<std::size_t>(nsr))
       return;
     // The similar samples must predict the patch's own samples better than the own samples do (each left
@@ -1030,8 +1034,8 @@ private:
     // in total and lower it in a quarter of the patches; on the generated textured shapes they lower it
     // 11 to 20 times in every patch (doc/results.md, session 41).
     std::size_t own_tested = 0;
-    const double own_error =
-        own_leave_one_out_error(w.samples, own_kept, kp, anisotropy, half, half + kp.reach * kp.length, own_tested);
+    const double own_error = own_leave_one_out_error(w.samples, own_kept, patch_kp, anisotropy, half,
+                                                     half + kp.reach * patch_kp.length, own_tested);
     const bool measured =
         own_tested == check.count && own_tested > 0 && std::isfinite(own_error) && std::isfinite(check.error);
     if(measured)
