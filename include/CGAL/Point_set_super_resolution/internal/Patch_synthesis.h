@@ -667,7 +667,7 @@ constexpr double crease_min_ratio = 2.5;
 constexpr double crease_kernel_factor = 0.7;
 
 /// How much better a kink than a smooth bend explains the own samples of a patch: the largest ratio, over
-/// lines across the patch (8 directions, 5 offsets from -radius/2 to radius/2), of the residual sum of
+/// lines across the patch (16 directions, 9 offsets from -radius/2 to radius/2), of the residual sum of
 /// squares of the heights fitted by `1, u, v, t^2` to that of the fit by `1, u, v, t^2, |t|`, `t` the signed
 /// distance to the line; samples (u, v, h) within `radius` of the centre. 1 for under 16 samples. A patch
 /// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1.
