@@ -152,6 +152,7 @@ const std::vector<Qsr_variant>& qsr_variants()
       {"QSR (isotropic kernel)", [](psr::Qsr_options& o) { o.evaluation.anisotropic_kernel = false; }},
       {"QSR (no waves)", [](psr::Qsr_options& o) { o.evaluation.wave_kernel = false; }},
       {"QSR (no creases)", [](psr::Qsr_options& o) { o.evaluation.crease_kernel = false; }},
+      {"QSR (no relaxation)", [](psr::Qsr_options& o) { o.evaluation.relaxation = false; }},
       {"QSR (paper's frames)", [](psr::Qsr_options& o) { o.evaluation.base_frames = false; }},
       {"QSR (similar patches' prior)", [](psr::Qsr_options& o) { o.evaluation.similar_prior = true; }},
       {"QSR (no merge)", [](psr::Qsr_options& o) { o.merge_similar_samples = false; }}};

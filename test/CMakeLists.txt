@@ -28,7 +28,7 @@ if(TARGET super_resolution_benchmark)
 # every row of the ablation runs and is within 1% of the diagonal of the true surface (2,000 points: at
 # 4,000 the merged row alone took 80 of this test's 284 s in a clean-clone CI run)
 add_test(NAME benchmark_quick
-         COMMAND bash -c "$<TARGET_FILE:super_resolution_benchmark> --quick --ablation --points 2000 --no-merge | awk -F'|' '/^\\| (QSR|local fit)/ { n++; a = $6; sub(/%/, \"\", a); if (!(a + 0 > 0 && a + 0 < 1)) bad++ } END { print n \" rows, \" bad + 0 \" not within 1% of the diagonal\"; exit !(n == 12 && bad == 0) }'")
+         COMMAND bash -c "$<TARGET_FILE:super_resolution_benchmark> --quick --ablation --points 2000 --no-merge | awk -F'|' '/^\\| (QSR|local fit)/ { n++; a = $6; sub(/%/, \"\", a); if (!(a + 0 > 0 && a + 0 < 1)) bad++ } END { print n \" rows, \" bad + 0 \" not within 1% of the diagonal\"; exit !(n == 13 && bad == 0) }'")
 set_tests_properties(benchmark_quick PROPERTIES TIMEOUT 300)
 # --methods gives the rows asked for and refuses a name it does not know
 add_test(NAME benchmark_methods COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/benchmark_methods_test.sh

@@ -284,7 +284,25 @@ TEST(EndToEnd, TexturedCubeIsHalfAsFarFromTheSurfaceAsTheBestClassicalMethod)
               without.qsr.accuracy / o.best_classical.accuracy, o.qsr.coverage, o.ear.coverage);
   EXPECT_LT(ratio, 0.55);
   EXPECT_LT(o.qsr.accuracy, 0.9 * without.qsr.accuracy);
-  EXPECT_LT(o.qsr.coverage, 1.05 * o.ear.coverage);
+  EXPECT_LT(o.qsr.coverage, o.ear.coverage);
+}
+
+// Stage 6's Lloyd steps (relax_samples()): the eliminated candidates are a Poisson-disk set, not an even
+// one, and on the egg-crate cube's faces they covered the surface 5% worse than EAR; moved to the centroids
+// of their Voronoi cells and projected again they cover it better at the same accuracy (doc/results.md,
+// session 47).
+TEST(EndToEnd, LloydStepsCoverTheSurfaceMoreEvenlyAtTheSameAccuracy)
+{
+  psr::Qsr_options no_relaxation = without_merge();
+  no_relaxation.evaluation.relaxation = false;
+  const Outcome with = evaluate("knurled-torus", 4000, 3., without_merge());
+  const Outcome without = evaluate("knurled-torus", 4000, 3., no_relaxation);
+  std::printf("knurled torus without the merge, with / without the Lloyd steps: coverage %.4g / %.4g, accuracy "
+              "%.4g / %.4g\n",
+              with.qsr.coverage, without.qsr.coverage, with.qsr.accuracy, without.qsr.accuracy);
+  EXPECT_EQ(with.qsr.size, without.qsr.size);
+  EXPECT_LT(with.qsr.coverage, 0.97 * without.qsr.coverage);
+  EXPECT_LT(with.qsr.accuracy, 1.02 * without.qsr.accuracy);
 }
 
 // A similar patch that does not make a patch more accurate must not be used. The similar patches'

@@ -3474,6 +3474,165 @@ TEST(PoissonResampling, FarBelowTheCandidatesGoesByQuarters)
 #endif
 }
 
+// The centroid of a Voronoi cell against a brute-force integration over a fine grid: a site of a square
+// lattice is its own centroid, a point moved off its site (the other sites where they were) is pulled
+// back towards it, and a cell wider than the disc is the disc's.
+TEST(PoissonResampling, VoronoiCellCentroidOfALatticeSiteIsTheSiteAndPullsAMovedPointBack)
+{
+  const double a = 0.1;
+  Voronoi_cell_workspace ws;
+  for(const std::pair<double, double> d : {std::pair<double, double>(0, 0), {0.02, -0.01}, {-0.03, 0.025}})
+  {
+    std::vector<std::pair<double, double>> offsets;
+    for(int i = -1; i <= 1; ++i)
+      for(int j = -1; j <= 1; ++j)
+        if(i != 0 || j != 0)
+          offsets.emplace_back(i * a - d.first, j * a - d.second);
+    double cu = 1, cv = 1;
+    ASSERT_TRUE(voronoi_cell_centroid(offsets, 2 * a, relaxation_max_gap, ws, cu, cv));
+    // the grid's cells nearer to the origin than to every neighbour
+    const int m = 1000;
+    double su = 0, sv = 0, count = 0;
+    for(int i = 0; i < m; ++i)
+      for(int j = 0; j < m; ++j)
+      {
+        const double u = -a + 2 * a * (i + 0.5) / m, v = -a + 2 * a * (j + 0.5) / m;
+        bool nearest = true;
+        for(const auto& [ou, ov] : offsets)
+          nearest = nearest && u * u + v * v <= (u - ou) * (u - ou) + (v - ov) * (v - ov);
+        if(nearest)
+        {
+          su += u;
+          sv += v;
+          ++count;
+        }
+      }
+    EXPECT_NEAR(cu, su / count, 2e-4 * a);
+    EXPECT_NEAR(cv, sv / count, 2e-4 * a);
+    if(d.first == 0 && d.second == 0)
+    {
+      EXPECT_NEAR(cu, 0., 1e-15);
+      EXPECT_NEAR(cv, 0., 1e-15);
+    }
+    else
+    {
+      EXPECT_LT(cu * d.first + cv * d.second, 0.);                                       // back towards the site
+      EXPECT_LT(std::hypot(d.first + cu, d.second + cv), std::hypot(d.first, d.second)); // and nearer to it
+    }
+  }
+  // a point with a single neighbour, or neighbours on one side only, is on the border: it stays
+  double cu = 1, cv = 1;
+  EXPECT_FALSE(voronoi_cell_centroid({{a, 0}}, 2 * a, relaxation_max_gap, ws, cu, cv));
+  EXPECT_EQ(cu, 0.);
+  EXPECT_EQ(cv, 0.);
+  EXPECT_FALSE(
+      voronoi_cell_centroid({{a, 0}, {a, a}, {0, a}, {-a, a}, {a, -a}}, 2 * a, relaxation_max_gap, ws, cu, cv));
+  EXPECT_FALSE(voronoi_cell_centroid({}, 2 * a, relaxation_max_gap, ws, cu, cv));
+  // far neighbours: the disc bounds the cell (the 32-gon's centroid is its centre)
+  EXPECT_TRUE(voronoi_cell_centroid({{10, 0}, {-10, 0}, {0, 10}, {0, -10}}, a, relaxation_max_gap, ws, cu, cv));
+  EXPECT_NEAR(cu, 0., 1e-15);
+  EXPECT_NEAR(cv, 0., 1e-15);
+}
+
+namespace {
+/// RMS distance from `truth` to the nearest of `points`: the coverage of the evaluation.
+double coverage_of(const std::vector<Vec3>& points, const std::vector<Vec3>& truth)
+{
+  const Point_index index(points);
+  std::vector<std::pair<std::uint32_t, double>> nn;
+  double s = 0;
+  for(const Vec3& t : truth)
+  {
+    index.knn_query(t, 1, nn);
+    s += nn.front().second;
+  }
+  return std::sqrt(s / double(truth.size()));
+}
+std::vector<Vec3> random_unit_sphere(int n, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N(0, 1);
+  std::vector<Vec3> pts;
+  for(int i = 0; i < n; ++i)
+    pts.push_back(Vec3(N(rng), N(rng), N(rng)).normalized());
+  return pts;
+}
+} // namespace
+
+// Lloyd's relaxation of an eliminated sample on the unit sphere (projection: q / |q|): the samples stay on
+// the sphere with their normals, cover it more evenly than the elimination left them, the same whatever
+// the threads; where the projection refuses (a cap no patch covers) the samples stay; cancelled, it says so.
+TEST(PoissonResampling, LloydStepsSpreadASphereSampleEvenlyAndKeepItOnTheSphere)
+{
+  const std::vector<Vec3> candidates = random_unit_sphere(12000, 31);
+  const double area = 4 * CGAL_PI;
+  const std::vector<std::uint32_t> kept = eliminate_samples(candidates, 4000, area, 0.);
+  std::vector<Vec3> points;
+  for(std::uint32_t k : kept)
+    points.push_back(candidates[k]);
+  const std::vector<Vec3> truth = random_unit_sphere(100000, 32);
+  const double before = coverage_of(points, truth);
+  auto project = [](const Vec3& q, const Vec3&, Vec3& p, Vec3& n, int) {
+    if(q.z() > 0.9)
+      return false; // a cap that no patch covers
+    p = q.normalized();
+    n = p;
+    return true;
+  };
+  std::vector<Vec3> p1 = points, n1 = points, p2 = points, n2 = points;
+  Progress progress(nullptr);
+  const long long moves = relax_samples(p1, n1, area, relaxation_steps, 0.1, 1, progress, project);
+  EXPECT_EQ(relax_samples(p2, n2, area, relaxation_steps, 0.1, 2, progress, project), moves);
+  EXPECT_EQ(p1, p2);
+  EXPECT_EQ(n1, n2);
+  const double after = coverage_of(p1, truth);
+  std::printf("coverage of 4,000 eliminated samples: %.5f, after %d Lloyd steps %.5f (%lld moves)\n", before,
+              relaxation_steps, after, moves);
+  EXPECT_LT(after, 0.96 * before);
+  std::size_t cap = 0;
+  for(std::size_t i = 0; i < p1.size(); ++i)
+  {
+    ASSERT_NEAR(p1[i].norm(), 1., 1e-12);
+    ASSERT_EQ(n1[i], p1[i]);
+    if(points[i].z() > 0.97) // every target in the cap z > 0.9: they do not move
+    {
+      ++cap;
+      EXPECT_EQ(p1[i], points[i]);
+    }
+  }
+  EXPECT_GT(cap, 20u);
+  // nearly every sample moves at every step (the cap's 5% of the sphere excepted)
+  EXPECT_GT(moves, static_cast<long long>(0.9 * relaxation_steps * points.size()));
+  // with data (here every fourth sample), no move takes a sample farther than `data_reach` from them and
+  // farther than it was
+  std::vector<Vec3> data;
+  for(std::size_t i = 0; i < points.size(); i += 4)
+    data.push_back(points[i]);
+  const Point_index data_index(data);
+  const double reach = 0.5 * poisson_radius_for_count(area, points.size());
+  std::vector<Vec3> p4 = points, n4 = points;
+  const long long data_moves =
+      relax_samples(p4, n4, area, relaxation_steps, 0.1, 2, progress, project, &data_index, reach);
+  EXPECT_GT(data_moves, moves / 4);
+  EXPECT_LT(data_moves, moves);
+  std::vector<std::pair<std::uint32_t, double>> nb, na;
+  for(std::size_t i = 0; i < points.size(); ++i)
+  {
+    data_index.knn_query(points[i], 1, nb);
+    data_index.knn_query(p4[i], 1, na);
+    ASSERT_LE(std::sqrt(na.front().second), std::max(std::sqrt(nb.front().second), reach) + 1e-15);
+  }
+  // no step without a projection that accepts; cancelled: -1 and the samples of the last finished step
+  std::vector<Vec3> p3 = points, n3 = points;
+  EXPECT_EQ(relax_samples(p3, n3, area, relaxation_steps, 0.1, 2, progress,
+                          [](const Vec3&, const Vec3&, Vec3&, Vec3&, int) { return false; }),
+            0);
+  EXPECT_EQ(p3, points);
+  Progress cancelled([](double) { return false; });
+  EXPECT_EQ(relax_samples(p3, n3, area, relaxation_steps, 0.1, 2, cancelled, project), -1);
+  EXPECT_EQ(p3, points);
+}
+
 // An exception in a parallel loop's body (an allocation that fails) reaches the caller; leaving an
 // OpenMP region by an exception would terminate the program (exit 134).
 TEST(Parallel, AnExceptionInTheBodyReachesTheCaller)

@@ -123,7 +123,9 @@ struct Super_resolution_report
   std::size_t number_of_input_points_kept = 0;
   std::size_t number_of_output_points = 0;
   /// how the candidates were resampled: "CGAL::poisson_eliminate" (an exact count, CGAL 6.1 or later),
-  /// "sample elimination to a count" or "sample elimination to a radius" (the package's own)
+  /// "sample elimination to a count" or "sample elimination to a radius" (the package's own), followed
+  /// by ", then 3 Lloyd steps on the surface" (each output point moved to the centroid of its Voronoi
+  /// cell among the others and projected again)
   std::string resampling_method;
   bool cancelled = false;
   /// why each parameter has its value, in the order they are chosen: the parameter's name and the
@@ -192,6 +194,7 @@ struct Evaluation_switches
   bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic
   bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel
   bool crease_kernel = true;      ///< false: no shorter kernel across a crease (patch_kernel_length())
+  bool relaxation = true;         ///< false: the eliminated candidates as they are (no relax_samples())
   bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper
   bool similar_prior = false;     ///< true: the similar patches' samples as the kernel's prior mean
   Stage_observer* observer = nullptr;

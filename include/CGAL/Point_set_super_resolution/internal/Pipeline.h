@@ -763,7 +763,7 @@ private:
   /// Stage 6: the candidates resampled to the output's size or density.
   bool resample(std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
   {
-    progress.begin_stage(0.95, 0.05);
+    progress.begin_stage(0.95, s.relaxation ? 0.03 : 0.05);
     std::vector<std::uint32_t> kept;
     if(s.output_count == 0)
     {
@@ -793,6 +793,22 @@ private:
     {
       out_points.push_back(cp[k]);
       out_normals.push_back(cn[k]);
+    }
+    if(s.relaxation)
+    {
+      // Lloyd's relaxation, each step's points projected again (the candidates' bound on the move), not
+      // into the scan's gaps beyond a spacing from every input point
+      progress.begin_stage(0.98, 0.02);
+      std::vector<Super_resolved_surface::Workspace> pws(threads);
+      const long long moves = relax_samples(
+          out_points, out_normals, area, relaxation_steps, patches.lr_grid.bin_width, threads, progress,
+          [&](const Vec3& q, const Vec3& facing, Vec3& p, Vec3& pn, int t) {
+            return surface.project(q, p, pn, pws[t], facing);
+          },
+          &index, spacing);
+      if(moves < 0)
+        return false;
+      report.resampling_method += ", then " + std::to_string(relaxation_steps) + " Lloyd steps on the surface";
     }
     report.number_of_output_points = out_points.size();
     stage_done("resampling");

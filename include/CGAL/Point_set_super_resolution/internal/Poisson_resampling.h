@@ -345,6 +345,170 @@ inline std::vector<std::uint32_t> eliminate_samples_with_cgal(const std::vector<
 }
 #endif
 
+/// Lloyd's relaxation after the elimination: the steps, and the nearest samples that cut a sample's
+/// cell. An eliminated set is a Poisson-disk set, not an even one: on the egg-crate cube's faces its
+/// coverage was 4% above that of CGAL's edge-aware upsampling, whose insertions fill the largest gaps
+/// first; three steps bring every shape's coverage 3 to 5% lower (doc/results.md, session 47).
+constexpr int relaxation_steps = 3;
+constexpr unsigned int relaxation_neighbours = 12;
+/// A sample whose neighbours leave an angle over this (radians) between consecutive directions to them
+/// is on the border of the samples (a scan's border, or a part no patch covers) and stays where it is.
+constexpr double relaxation_max_gap = 2.0943951023931953; // 120 degrees
+
+struct Voronoi_cell_workspace
+{
+  std::vector<std::pair<double, double>> polygon, clipped;
+  std::vector<double> angles;
+};
+
+/// The centroid `(cu, cv)` of the Voronoi cell of the origin of a plane among the points `offsets` of
+/// that plane, restricted to the disc of radius `radius` (a 32-gon): the part of the disc nearer to the
+/// origin than to any of them. False, with `(0, 0)`, where they leave an angle over `max_gap` between
+/// consecutive directions to them (the origin is on the border of the points) or none is given.
+inline bool voronoi_cell_centroid(const std::vector<std::pair<double, double>>& offsets, double radius, double max_gap,
+                                  Voronoi_cell_workspace& ws, double& cu, double& cv)
+{
+  cu = cv = 0;
+  ws.angles.clear();
+  for(const auto& [u, v] : offsets)
+    if(u != 0 || v != 0)
+      ws.angles.push_back(std::atan2(v, u));
+  if(ws.angles.empty())
+    return false;
+  std::sort(ws.angles.begin(), ws.angles.end());
+  double gap = ws.angles.front() + 2. * CGAL_PI - ws.angles.back();
+  for(std::size_t a = 1; a < ws.angles.size(); ++a)
+    gap = std::max(gap, ws.angles[a] - ws.angles[a - 1]);
+  if(gap > max_gap)
+    return false;
+  ws.polygon.clear();
+  constexpr int sides = 32;
+  for(int k = 0; k < sides; ++k)
+  {
+    const double a = 2. * CGAL_PI * k / sides;
+    ws.polygon.emplace_back(radius * std::cos(a), radius * std::sin(a));
+  }
+  for(const auto& [u, v] : offsets)
+  {
+    if(u == 0 && v == 0)
+      continue;
+    // the half-plane nearer to the origin than to (u, v): x u + y v <= (u^2 + v^2) / 2
+    const double c = 0.5 * (u * u + v * v);
+    ws.clipped.clear();
+    for(std::size_t a = 0; a < ws.polygon.size(); ++a)
+    {
+      const auto& P = ws.polygon[a];
+      const auto& Q = ws.polygon[(a + 1) % ws.polygon.size()];
+      const double fp = P.first * u + P.second * v - c, fq = Q.first * u + Q.second * v - c;
+      if(fp <= 0)
+        ws.clipped.push_back(P);
+      if((fp < 0 && fq > 0) || (fp > 0 && fq < 0))
+      {
+        const double t = fp / (fp - fq);
+        ws.clipped.emplace_back(P.first + t * (Q.first - P.first), P.second + t * (Q.second - P.second));
+      }
+    }
+    ws.polygon.swap(ws.clipped);
+    if(ws.polygon.size() < 3)
+      return false;
+  }
+  double area2 = 0, x = 0, y = 0;
+  for(std::size_t a = 0; a < ws.polygon.size(); ++a)
+  {
+    const auto& P = ws.polygon[a];
+    const auto& Q = ws.polygon[(a + 1) % ws.polygon.size()];
+    const double cross = P.first * Q.second - Q.first * P.second;
+    area2 += cross;
+    x += (P.first + Q.first) * cross;
+    y += (P.second + Q.second) * cross;
+  }
+  if(!(area2 > 0))
+    return false;
+  cu = x / (3. * area2);
+  cv = y / (3. * area2);
+  return true;
+}
+
+/// Lloyd's relaxation of samples on a surface, `steps` times: every sample moves to the centroid of its
+/// Voronoi cell among its `relaxation_neighbours` nearest samples in its tangent plane (normal
+/// `normals[i]`), within twice Yuksel's r_max for their count on `area` (voronoi_cell_centroid()), and
+/// `project(q, facing, p, n, thread)` puts that point back on the surface (false where it cannot). All
+/// samples move at once, from the previous step's positions, so the result does not depend on `threads`.
+/// A sample on the border of the samples, or whose new place does not project or projects farther than
+/// `max_move` from it, stays (its normal too); and with `data`, one that it would take farther than
+/// `data_reach` from every point of `data` and farther than it was: the fields are least accurate in the
+/// gaps of a scan, and a move into them trades accuracy for coverage (a sinusoid plane's points beyond
+/// 0.75 spacings from every input point were 2.5 times less accurate, and all moves cost it 6%). Returns
+/// the number of moves over all steps, or -1 if `progress` is cancelled (the samples are then those of
+/// the last finished step).
+template <typename Project>
+long long relax_samples(std::vector<Vec3>& points, std::vector<Vec3>& normals, double area, int steps, double max_move,
+                        int threads, Progress& progress, Project&& project, const Point_index* data = nullptr,
+                        double data_reach = 0)
+{
+  const std::size_t n = points.size();
+  long long moves = 0;
+  if(n < 2 || steps <= 0)
+    return 0;
+  const double radius = 2. * poisson_radius_for_count(area, n);
+  const double start = progress.stage_start(), width = progress.stage_width();
+  struct Workspace
+  {
+    std::vector<std::pair<std::uint32_t, double>> near, data_near;
+    std::vector<std::pair<double, double>> offsets;
+    Voronoi_cell_workspace cell;
+  };
+  std::vector<Workspace> ws(static_cast<std::size_t>(std::max(threads, 1)));
+  for(int step = 0; step < steps; ++step)
+  {
+    progress.begin_stage(start + width * step / steps, width / steps);
+    const Point_index index(points);
+    std::vector<Vec3> next_points(points), next_normals(normals);
+    std::vector<std::uint8_t> moved(n, 0);
+    parallel_for(n, std::max(threads, 1), progress, [&](std::size_t i, int t) {
+      Workspace& w = ws[t];
+      index.knn_query(points[i], relaxation_neighbours + 1, w.near); // the sample itself among them
+      const Vec3 nrm = normals[i].normalized();
+      const Vec3 t1 = nrm.unitOrthogonal(), t2 = nrm.cross(t1);
+      w.offsets.clear();
+      for(const auto& q : w.near)
+        if(q.first != i)
+        {
+          const Vec3 e = points[q.first] - points[i];
+          w.offsets.emplace_back(e.dot(t1), e.dot(t2));
+        }
+      double cu, cv;
+      if(!voronoi_cell_centroid(w.offsets, radius, relaxation_max_gap, w.cell, cu, cv))
+        return;
+      const Vec3 q = points[i] + cu * t1 + cv * t2;
+      Vec3 p, pn;
+      if(!project(q, nrm, p, pn, t) || !((p - q).norm() <= max_move))
+        return;
+      if(data)
+      {
+        data->knn_query(p, 1, w.data_near);
+        const double to_data = w.data_near.front().second;
+        if(to_data > data_reach * data_reach)
+        {
+          data->knn_query(points[i], 1, w.data_near);
+          if(to_data > w.data_near.front().second)
+            return;
+        }
+      }
+      next_points[i] = p;
+      next_normals[i] = pn.dot(nrm) < 0 ? Vec3(-pn) : pn;
+      moved[i] = 1;
+    });
+    if(progress.cancelled())
+      return -1;
+    points.swap(next_points);
+    normals.swap(next_normals);
+    moves += std::count(moved.begin(), moved.end(), std::uint8_t(1));
+  }
+  progress.begin_stage(start, width);
+  return moves;
+}
+
 } // namespace internal
 } // namespace Point_set_super_resolution
 } // namespace CGAL

@@ -63,6 +63,7 @@ struct Settings
   bool anisotropic_kernel = true;    // the kernel longer along one-directional detail (ablation: false)
   bool wave_kernel = true;           // the waves of a periodic detail in the kernel (ablation: false)
   bool crease_kernel = true;         // a shorter kernel across a crease (ablation: false)
+  bool relaxation = true;            // Lloyd's relaxation of the output on the surface (ablation: false)
   bool base_frames = true;           // quadrics fitted over three patch radii (ablation: false, over one)
   bool similar_prior = false;        // the similar patches' samples as the kernel's prior mean (ablation: true)
   bool merge_similar_samples = true; // stage 4b: fine fields refitted with the similar patches' samples
@@ -165,6 +166,7 @@ template <typename ConcurrencyTag, typename NamedParameters> Settings read_setti
   s.anisotropic_kernel = e.anisotropic_kernel;
   s.wave_kernel = e.wave_kernel;
   s.crease_kernel = e.crease_kernel;
+  s.relaxation = e.relaxation;
   s.base_frames = e.base_frames;
   s.similar_prior = e.similar_prior;
   s.observer = e.observer;
