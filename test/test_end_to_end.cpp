@@ -259,7 +259,8 @@ TEST(EndToEnd, SmoothShapeIsNotDegraded)
 // Issue 9's goal on the textured mesh: the 8-vertex cube under the egg-crate texture (4,000 points, 3 spacings
 // per period, 0.01% noise), whose 90-degree edges were where its error was (65% of it within 1.5 spacings of an
 // edge, every field 2.4 times less accurate there; doc/results.md, session 46). Across a crease the fine
-// fields take a shorter kernel (patch_kernel_length()); without it the cube was 0.59 of RIMLS, with it 0.50.
+// fields are the crease's heights plus a shorter kernel's fit of the rest (crease_parameters()); without
+// it the cube was 0.59 of RIMLS, with the shorter kernel alone 0.50 (session 46), with both 0.44 (session 47).
 TEST(EndToEnd, TexturedCubeIsHalfAsFarFromTheSurfaceAsTheBestClassicalMethod)
 {
   const std::string path = testing::TempDir() + "psr_egg_crate_cube.off";
@@ -278,12 +279,13 @@ TEST(EndToEnd, TexturedCubeIsHalfAsFarFromTheSurfaceAsTheBestClassicalMethod)
   const Outcome without = evaluate("mesh:" + path, 4000, 3., no_creases);
   std::remove(path.c_str());
   const double ratio = o.qsr.accuracy / o.best_classical.accuracy;
-  std::printf("egg-crate cube: accuracy %.3g against %.3g (%s): %.2f; without the creases' kernel %.3g (%.2f); "
+  std::printf("egg-crate cube: accuracy %.3g against %.3g (%s): %.2f; without the creases' fields %.3g (%.2f); "
               "coverage %.3g (EAR %.3g)\n",
               o.qsr.accuracy, o.best_classical.accuracy, o.best_classical_name.c_str(), ratio, without.qsr.accuracy,
               without.qsr.accuracy / o.best_classical.accuracy, o.qsr.coverage, o.ear.coverage);
-  EXPECT_LT(ratio, 0.55);
-  EXPECT_LT(o.qsr.accuracy, 0.9 * without.qsr.accuracy);
+  // measured 0.00114 against RIMLS's 0.00259 (0.44), without 0.00166: bounds 0.5 (issue 9's goal) and 0.8
+  EXPECT_LT(ratio, 0.5);
+  EXPECT_LT(o.qsr.accuracy, 0.8 * without.qsr.accuracy);
   EXPECT_LT(o.qsr.coverage, o.ear.coverage);
 }
 

@@ -2083,9 +2083,47 @@ TEST(PatchSynthesis, CreaseRatioTellsACreaseFromARoundedEdgeAndATexture)
   EXPECT_EQ(crease_ratio(samples.begin(), samples.begin() + 10, radius), 1.); // too few samples
 }
 
-// Across a crease the fine field's kernel is shorter (patch_kernel_length()): the field follows the crease
-// more closely than with the kernel the whole scan chose; elsewhere the field is the same to the bit.
-TEST(PatchSynthesis, AShorterKernelAcrossACreaseFitsItAndChangesNothingElsewhere)
+// crease_fit()'s heights of a crease: a kink on one of its lines (3 pi / 16, offset an eighth of the radius)
+// with a slope and a bend is fitted exactly (no noise); a kink between its lines, under noise, within the
+// noise's order; the line is the kink's.
+TEST(PatchSynthesis, CreaseFitFindsTheLineAndTheHeightsOfAKink)
+{
+  const double radius = 4.25;
+  const double angle = 3 * pi / 16, c = std::cos(angle), s = std::sin(angle);
+  const auto t = [=](double u, double v) { return (u * c + v * s) / radius - 0.125; };
+  const auto exact = [&](double u, double v) {
+    return 0.2 + 0.1 * u / radius - 0.05 * v / radius + 0.4 * t(u, v) * t(u, v) - 1.5 * std::abs(t(u, v));
+  };
+  std::vector<Weighted_sample> samples = patch_samples(exact, radius, 4);
+  for(Weighted_sample& x : samples) // without the helper's noise
+    x.h = float(exact(x.u, x.v));
+  Crease_mean mean;
+  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, mean), 100.);
+  EXPECT_NEAR(mean.c, c, 1e-12);
+  EXPECT_NEAR(mean.s, s, 1e-12);
+  EXPECT_NEAR(mean.offset, 0.125, 1e-12);
+  for(const Weighted_sample& x : samples)
+    ASSERT_NEAR(mean(x.u, x.v), exact(x.u, x.v), 1e-5);
+  // off the lines (0.5 radians, 0.8 spacings from the centre), with the helper's noise of 0.01
+  const auto between = [&](double u, double v) { return -std::abs(u * std::cos(0.5) + v * std::sin(0.5) - 0.8); };
+  samples = patch_samples(between, radius, 5);
+  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, mean), crease_min_ratio);
+  EXPECT_NEAR(std::atan2(mean.s, mean.c), 0.5, pi / 32 + 1e-9);
+  double e = 0;
+  for(const Weighted_sample& x : samples)
+    e += std::pow(mean(x.u, x.v) - between(x.u, x.v), 2);
+  e = std::sqrt(e / samples.size());
+  std::printf("a crease between the lines: its heights fitted within %.3f spacings\n", e);
+  EXPECT_LT(e, 0.04);
+  // a tilted plane has none
+  samples = patch_samples([](double u, double v) { return 0.3 * u - 0.2 * v; }, radius, 6);
+  EXPECT_FALSE(has_crease(samples.begin(), samples.end(), radius, 1., &mean));
+}
+
+// Across a crease the fine field is the crease's heights plus the kernel fit, shorter, of what the samples
+// leave of them (crease_parameters()): it follows the crease far more closely than the kernel the whole scan
+// chose; elsewhere the field is the same to the bit.
+TEST(PatchSynthesis, TheCreaseHeightsAndAShorterKernelFitACreaseAndChangeNothingElsewhere)
 {
   const double radius = 4.25, spacing = 1.;
   Grid_geometry g;
@@ -2122,9 +2160,10 @@ TEST(PatchSynthesis, AShorterKernelAcrossACreaseFitsItAndChangesNothingElsewhere
     Height_field shorter, chosen;
     const double e_shorter = field_error(crease, true, seed, shorter);
     const double e_chosen = field_error(crease, false, seed, chosen);
-    std::printf("crease, sampling %u: field error %.4f with the shorter kernel, %.4f without\n", seed, e_shorter,
-                e_chosen);
-    EXPECT_LT(e_shorter, 0.9 * e_chosen);
+    std::printf("crease, sampling %u: field error %.4f with the crease's heights and the shorter kernel, %.4f "
+                "without\n",
+                seed, e_shorter, e_chosen);
+    EXPECT_LT(e_shorter, 0.5 * e_chosen);
     Height_field rounded_creases, rounded_plain;
     field_error(rounded, true, seed, rounded_creases);
     field_error(rounded, false, seed, rounded_plain);

@@ -193,7 +193,7 @@ struct Evaluation_switches
   bool kernel_heights = true;     ///< false: local linear heights of all similar patches' samples merged
   bool anisotropic_kernel = true; ///< false: the kernel of the fine heights always isotropic
   bool wave_kernel = true;        ///< false: no waves of a periodic detail in the kernel
-  bool crease_kernel = true;      ///< false: no shorter kernel across a crease (patch_kernel_length())
+  bool crease_kernel = true;      ///< false: no crease's heights nor shorter kernel across it (crease_parameters())
   bool relaxation = true;         ///< false: the eliminated candidates as they are (no relax_samples())
   bool base_frames = true;        ///< false: quadric frames over the patch radius, as in the paper
   bool similar_prior = false;     ///< true: the similar patches' samples as the kernel's prior mean

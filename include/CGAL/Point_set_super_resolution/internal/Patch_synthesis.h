@@ -138,7 +138,7 @@ struct Kernel_parameters
   bool anisotropic = true; ///< per patch, a kernel longer along the detail's ridges (choose_anisotropy())
   bool waves = true;       ///< per patch, the plane waves of a periodic detail in the kernel (choose_waves())
   double spacing = 0;      ///< the input's average spacing (the band of the waves, the crease test's unit)
-  bool creases = true;     ///< per patch, a shorter kernel across a crease (patch_kernel_length())
+  bool creases = true;     ///< per patch, the crease's heights and a shorter kernel across it (crease_parameters())
   /// the own samples within `radius + reach * length` of the centre (in both coordinates) enter the
   /// field: 3 rather than 2 lengths gives the polynomial and the waves more samples beyond the grid's
   /// edge, where the field has the fewest (4,000 points at 0.1% noise: every shape 1 to 6% more accurate,
@@ -666,13 +666,56 @@ constexpr double crease_min_offset = 0.7;
 constexpr double crease_min_ratio = 2.5;
 constexpr double crease_kernel_factor = 0.7;
 
+/// The heights of a patch across a crease: `b0 + b1 u' + b2 v' + b3 t^2 + b4 |t|`, with `(u', v') = (u, v) /
+/// radius` and `t = c u' + s v' - offset` the signed distance to the crease's line (crease_fit()).
+struct Crease_mean
+{
+  double radius = 1, c = 1, s = 0, offset = 0;
+  std::array<double, 5> b{};
+  double operator()(double u, double v) const
+  {
+    const double un = u / radius, vn = v / radius, t = un * c + vn * s - offset;
+    return b[0] + b[1] * un + b[2] * vn + b[3] * t * t + b[4] * std::abs(t);
+  }
+};
+
+/// The residual sums of squares of the heights `points` (u / radius, v / radius, h) fitted by `1, u, v, t^2`
+/// (`.first`) and by `1, u, v, t^2, |t|` (`.second`, whose coefficients go to `kink`), `t = u c + v s - offset`.
+inline std::pair<double, double> crease_residuals(const std::vector<std::array<double, 3>>& points, double c, double s,
+                                                  double offset, Eigen::VectorXd& kink)
+{
+  Eigen::Matrix<double, 5, 5> a = Eigen::Matrix<double, 5, 5>::Zero();
+  Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
+  double hh = 0;
+  for(const std::array<double, 3>& p : points)
+  {
+    const double t = p[0] * c + p[1] * s - offset;
+    Eigen::Matrix<double, 5, 1> x;
+    x << 1., p[0], p[1], t * t, std::abs(t);
+    a.noalias() += x * x.transpose();
+    b += x * p[2];
+    hh += p[2] * p[2];
+  }
+  const auto fit = [&](int k, Eigen::VectorXd& solution) {
+    const Eigen::VectorXd bk = b.head(k);
+    solution = a.topLeftCorner(k, k).ldlt().solve(bk);
+    return std::max(1e-300, hh - solution.dot(bk));
+  };
+  Eigen::VectorXd bend;
+  const double r4 = fit(4, bend), r5 = fit(5, kink);
+  return {r4, kink.allFinite() ? r5 : std::numeric_limits<double>::quiet_NaN()};
+}
+
 /// How much better a kink than a smooth bend explains the own samples of a patch: the largest ratio, over
 /// lines across the patch (16 directions, 9 offsets from -radius/2 to radius/2), of the residual sum of
 /// squares of the heights fitted by `1, u, v, t^2` to that of the fit by `1, u, v, t^2, |t|`, `t` the signed
 /// distance to the line; samples (u, v, h) within `radius` of the centre. 1 for under 16 samples. A patch
-/// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1.
+/// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1. Where
+/// a ratio exceeds 1, the fit with `|t|` goes to `mean`, on that line refined (three times, the 3 x 3
+/// directions and offsets around the best at half the previous steps) to the least residual: a kink fitted
+/// an eighth of the radius off leaves a wedge that the kernel must follow.
 template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
-double crease_ratio(Iterator first, Iterator last, double radius)
+double crease_fit(Iterator first, Iterator last, double radius, Crease_mean& mean)
 {
   std::vector<std::array<double, 3>> points;
   for(; first != last; ++first)
@@ -680,52 +723,105 @@ double crease_ratio(Iterator first, Iterator last, double radius)
       points.push_back({double(first->u) / radius, double(first->v) / radius, double(first->h)});
   if(points.size() < 16)
     return 1.;
-  double best = 1.;
+  double best = 1., best_angle = 0, best_offset = 0, best_residual = 0;
+  Eigen::VectorXd kink;
   for(int d = 0; d < 16; ++d)
   {
-    const double angle = d * CGAL_PI / 16., c = std::cos(angle), sn = std::sin(angle);
+    const double angle = d * CGAL_PI / 16.;
     for(int o = -4; o <= 4; ++o)
     {
-      Eigen::Matrix<double, 5, 5> a = Eigen::Matrix<double, 5, 5>::Zero();
-      Eigen::Matrix<double, 5, 1> b = Eigen::Matrix<double, 5, 1>::Zero();
-      double hh = 0;
-      for(const std::array<double, 3>& p : points)
+      const auto [bend, residual] = crease_residuals(points, std::cos(angle), std::sin(angle), 0.125 * o, kink);
+      if(std::isfinite(bend) && std::isfinite(residual) && bend / residual > best)
       {
-        const double t = p[0] * c + p[1] * sn - 0.125 * o;
-        Eigen::Matrix<double, 5, 1> x;
-        x << 1., p[0], p[1], t * t, std::abs(t);
-        a.noalias() += x * x.transpose();
-        b += x * p[2];
-        hh += p[2] * p[2];
+        best = bend / residual;
+        best_angle = angle;
+        best_offset = 0.125 * o;
+        best_residual = residual;
       }
-      const auto residual = [&](int k) {
-        const Eigen::VectorXd bk = b.head(k);
-        const Eigen::VectorXd solution = a.topLeftCorner(k, k).ldlt().solve(bk);
-        return std::max(1e-300, hh - solution.dot(bk));
-      };
-      const double bend = residual(4), kink = residual(5);
-      if(std::isfinite(bend) && std::isfinite(kink))
-        best = std::max(best, bend / kink);
     }
   }
+  if(best <= 1.)
+    return best;
+  double step_angle = CGAL_PI / 32., step_offset = 0.0625;
+  for(int level = 0; level < 3; ++level, step_angle *= 0.5, step_offset *= 0.5)
+  {
+    const double angle0 = best_angle, offset0 = best_offset;
+    for(int da = -1; da <= 1; ++da)
+      for(int dof = -1; dof <= 1; ++dof)
+      {
+        const double angle = angle0 + da * step_angle, offset = offset0 + dof * step_offset;
+        const double residual = crease_residuals(points, std::cos(angle), std::sin(angle), offset, kink).second;
+        if(std::isfinite(residual) && residual < best_residual)
+        {
+          best_residual = residual;
+          best_angle = angle;
+          best_offset = offset;
+        }
+      }
+  }
+  crease_residuals(points, std::cos(best_angle), std::sin(best_angle), best_offset, kink);
+  mean.radius = radius;
+  mean.c = std::cos(best_angle);
+  mean.s = std::sin(best_angle);
+  mean.offset = best_offset;
+  for(int k = 0; k < 5; ++k)
+    mean.b[k] = kink[k];
   return best;
+}
+template <class Iterator> double crease_ratio(Iterator first, Iterator last, double radius)
+{
+  Crease_mean unused;
+  return crease_fit(first, last, radius, unused);
 }
 
 /// Whether the own samples of a patch of radius `radius` cross a crease (see crease_min_offset): one of them
 /// lies more than crease_min_offset spacings off the frame and crease_ratio() exceeds crease_min_ratio.
-template <class Iterator> bool has_crease(Iterator first, Iterator last, double radius, double spacing)
+/// The heights of the crease go to `mean` if given (crease_fit()).
+template <class Iterator>
+bool has_crease(Iterator first, Iterator last, double radius, double spacing, Crease_mean* mean = nullptr)
 {
+  Crease_mean unused;
   return !is_height_field_of_frame(first, last, radius, spacing, crease_min_offset) &&
-         crease_ratio(first, last, radius) > crease_min_ratio;
+         crease_fit(first, last, radius, mean ? *mean : unused) > crease_min_ratio;
 }
 
-/// The kernel length for the fit of a patch whose own samples are `[first, last)`: `kp.length`, times
-/// crease_kernel_factor where `kp.creases` and they cross a crease (has_crease()).
+/// Where `kp.creases` and the own samples `[first, last)` of a patch cross a crease (has_crease()), the
+/// heights of the crease (into `mean`) and `kp` with a kernel crease_kernel_factor times as long (into
+/// `crease_kp`, which asks for no crease test again): the fine field is then the crease's heights plus the
+/// kernel fit of what the samples leave of them (subtract_crease_mean(), add_crease_mean()). A kernel fit
+/// alone smooths a kink over its length, and the field across a cube's edge was 2.4 times less accurate
+/// than on a face; the shorter kernel alone took the egg-crate cube from 0.59 to 0.50 of RIMLS's error, the
+/// crease's heights under it to 0.44 (doc/results.md, sessions 46 and 47).
 template <class Iterator>
-double patch_kernel_length(const Kernel_parameters& kp, Iterator first, Iterator last, double radius)
+bool crease_parameters(const Kernel_parameters& kp, Iterator first, Iterator last, double radius, Crease_mean& mean,
+                       Kernel_parameters& crease_kp)
 {
-  return kp.creases && kp.spacing > 0 && has_crease(first, last, radius, kp.spacing) ? crease_kernel_factor * kp.length
-                                                                                     : kp.length;
+  if(!kp.creases || !(kp.spacing > 0) || !has_crease(first, last, radius, kp.spacing, &mean))
+    return false;
+  crease_kp = kp;
+  crease_kp.length = crease_kernel_factor * kp.length;
+  crease_kp.creases = false;
+  return true;
+}
+
+/// The samples' heights less the crease's (`out`, the same samples otherwise).
+inline void subtract_crease_mean(const std::vector<Weighted_sample>& samples, const Crease_mean& mean,
+                                 std::vector<Weighted_sample>& out)
+{
+  out = samples;
+  for(Weighted_sample& x : out)
+    x.h = static_cast<float>(x.h - mean(x.u, x.v));
+}
+
+/// The crease's heights added to the valid bins of a field fitted to what the samples leave of them.
+inline void add_crease_mean(const Crease_mean& mean, Height_field& field)
+{
+  const Grid_geometry& g = field.grid;
+  for(int a = 0; a < g.side; ++a)
+    for(int b = 0; b < g.side; ++b)
+      if(field.valid[a * g.side + b])
+        field.height[a * g.side + b] =
+            static_cast<float>(field.height[a * g.side + b] + mean(g.centre(a), g.centre(b)));
 }
 
 /// The fine field of one patch by kernel regression of its own samples `samples[0, n_own)`, over the
@@ -742,6 +838,18 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
                          Leave_one_out_check* check = nullptr)
 {
   const double radius = 0.5 * grid.side * grid.bin_width;
+  Crease_mean crease;
+  Kernel_parameters crease_kp;
+  if(crease_parameters(kp, samples.begin(), samples.begin() + n_own, radius, crease, crease_kp))
+  {
+    // the crease's heights, and the kernel fit of what the samples leave of them
+    std::vector<Weighted_sample> residual;
+    subtract_crease_mean(samples, crease, residual);
+    const bool use_prior = kernel_field(residual, n_own, grid, crease_kp, robust, out, ws, given, used, check);
+    if(out.valid.size() == static_cast<std::size_t>(grid.size()))
+      add_crease_mean(crease, out);
+    return use_prior;
+  }
   const int nb = grid.size();
   out.grid = grid;
   out.height.assign(nb, 0.f);
@@ -755,7 +863,7 @@ inline bool kernel_field(const std::vector<Weighted_sample>& samples, std::size_
   }
   bool prior_everywhere = true;
   Kernel_heights kh;
-  kh.length = patch_kernel_length(kp, samples.begin(), samples.begin() + n_own, radius);
+  kh.length = kp.length;
   kh.nugget = kp.nugget;
   // the prior at a sample: clamped to the grid's centres beyond them (the samples reach past the grid)
   const double edge = radius - 0.5 * grid.bin_width;

@@ -767,7 +767,7 @@ private:
     std::vector<std::uint8_t> valid;
     Bin_major_readings readings;
     std::vector<Oriented_match> found;
-    std::vector<Weighted_sample> samples;
+    std::vector<Weighted_sample> samples, residual;
     std::vector<std::uint32_t> near;
     Height_field field;
     Height_field_workspace hw;
@@ -1019,15 +1019,25 @@ private:
     // samples took four more factorisations per ridged patch for the same fields (sinusoids at 4,000
     // points: 100 -> 42 s, accuracy within 0.6%; doc/results.md, session 26)
     const Kernel_anisotropy* anisotropy = surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i];
-    // the kernel's length for this patch, from its own samples (shorter across a crease), in both fits
+    // across a crease (decided on the patch's own samples), both fits are of what all the samples leave of
+    // the crease's heights, with the shorter kernel (crease_parameters())
     Kernel_parameters patch_kp = kp;
-    patch_kp.length = patch_kernel_length(kp, w.samples.begin(), w.samples.begin() + own_kept, half);
     patch_kp.creases = false;
+    Crease_mean crease;
+    const bool across_crease =
+        crease_parameters(kp, w.samples.begin(), w.samples.begin() + own_kept, half, crease, patch_kp);
+    if(across_crease)
+    {
+      subtract_crease_mean(w.samples, crease, w.residual);
+      w.samples.swap(w.residual);
+    }
     Leave_one_out_check check;
     check.tested = own_kept;
     kernel_field(w.samples, w.samples.size(), g, patch_kp, robust, w.field, w.hw, anisotropy, nullptr, &check);
     if(w.field.valid.size() != static_cast<std::size_t>(nsr))
       return;
+    if(across_crease)
+      add_crease_mean(crease, w.field);
     // The similar samples must predict the patch's own samples better than the own samples do (each left
     // out in turn): a look-alike does not. On CGAL's blobby.off with the mesh texture (4,000 points, 3
     // spacings per period, 0.01% noise) the twins raise the own samples' leave-one-out error 1.5 times
