@@ -30,7 +30,9 @@ namespace CGAL {
    similar neighbourhoods are found all over the point set and set the resolution of a finer height
    field, which is fitted around each point (a kernel regression of its own measurements, with the waves
    of a periodic detail), and the resulting surface is resampled into a
-   denser point set with normals, from candidates spread evenly over each input point's Voronoi cell.
+   denser point set with normals, from candidates spread evenly over each input point's Voronoi cell,
+   eliminated to a Poisson-disk set and relaxed on the surface (three Lloyd steps, each point projected
+   again).
 
    The input is not modified; the output points are new points on the super-resolved surface.
    Normals of the input must be oriented (consistently over the surface); they orient the output.
@@ -113,7 +115,8 @@ namespace CGAL {
                              elimination otherwise or with `CGAL_PSR_NO_CGAL_POISSON_ELIMINATE` defined}
        \cgalParamType{unsigned int}
        \cgalParamDefault{`0`, meaning a Poisson-disk sampling of radius `d_sr = 2 r / m_sr`, the width of
-                         the super-resolution bins}
+                         the super-resolution bins (before the Lloyd steps, which move each point by a
+                         fraction of it)}
      \cgalParamNEnd
      \cgalParamNBegin{robust}
        \cgalParamDescription{robust fits as in the paper: L1 quadrics by IRLS where the noise is heavy
