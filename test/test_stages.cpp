@@ -2098,7 +2098,7 @@ TEST(PatchSynthesis, CreaseFitFindsTheLineAndTheHeightsOfAKink)
   for(Weighted_sample& x : samples) // without the helper's noise
     x.h = float(exact(x.u, x.v));
   Crease_mean mean;
-  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, mean), 100.);
+  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, &mean), 100.);
   EXPECT_NEAR(mean.c, c, 1e-12);
   EXPECT_NEAR(mean.s, s, 1e-12);
   EXPECT_NEAR(mean.offset, 0.125, 1e-12);
@@ -2107,7 +2107,7 @@ TEST(PatchSynthesis, CreaseFitFindsTheLineAndTheHeightsOfAKink)
   // off the lines (0.5 radians, 0.8 spacings from the centre), with the helper's noise of 0.01
   const auto between = [&](double u, double v) { return -std::abs(u * std::cos(0.5) + v * std::sin(0.5) - 0.8); };
   samples = patch_samples(between, radius, 5);
-  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, mean), crease_min_ratio);
+  EXPECT_GT(crease_fit(samples.begin(), samples.end(), radius, &mean), crease_min_ratio);
   EXPECT_NEAR(std::atan2(mean.s, mean.c), 0.5, pi / 32 + 1e-9);
   double e = 0;
   for(const Weighted_sample& x : samples)

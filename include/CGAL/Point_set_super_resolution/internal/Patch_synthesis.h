@@ -710,12 +710,12 @@ inline std::pair<double, double> crease_residuals(const std::vector<std::array<d
 /// lines across the patch (16 directions, 9 offsets from -radius/2 to radius/2), of the residual sum of
 /// squares of the heights fitted by `1, u, v, t^2` to that of the fit by `1, u, v, t^2, |t|`, `t` the signed
 /// distance to the line; samples (u, v, h) within `radius` of the centre. 1 for under 16 samples. A patch
-/// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1. Where
-/// a ratio exceeds 1, the fit with `|t|` goes to `mean`, on that line refined (three times, the 3 x 3
-/// directions and offsets around the best at half the previous steps) to the least residual: a kink fitted
-/// an eighth of the radius off leaves a wedge that the kernel must follow.
+/// across the edge of a box (two planes) gives several, a rounded edge, a texture or noise about 1. With
+/// `mean`, where the ratio exceeds `mean_above`, the fit with `|t|` goes to `mean`, on that line refined
+/// (three times, the 3 x 3 directions and offsets around the best at half the previous steps) to the least
+/// residual: a kink fitted an eighth of the radius off leaves a wedge that the kernel must follow.
 template <class Iterator> // over samples with members u, v, h (Weighted_sample, Patch_point)
-double crease_fit(Iterator first, Iterator last, double radius, Crease_mean& mean)
+double crease_fit(Iterator first, Iterator last, double radius, Crease_mean* mean, double mean_above = 1.)
 {
   std::vector<std::array<double, 3>> points;
   for(; first != last; ++first)
@@ -740,7 +740,7 @@ double crease_fit(Iterator first, Iterator last, double radius, Crease_mean& mea
       }
     }
   }
-  if(best <= 1.)
+  if(!mean || best <= std::max(1., mean_above))
     return best;
   double step_angle = CGAL_PI / 32., step_offset = 0.0625;
   for(int level = 0; level < 3; ++level, step_angle *= 0.5, step_offset *= 0.5)
@@ -760,18 +760,17 @@ double crease_fit(Iterator first, Iterator last, double radius, Crease_mean& mea
       }
   }
   crease_residuals(points, std::cos(best_angle), std::sin(best_angle), best_offset, kink);
-  mean.radius = radius;
-  mean.c = std::cos(best_angle);
-  mean.s = std::sin(best_angle);
-  mean.offset = best_offset;
+  mean->radius = radius;
+  mean->c = std::cos(best_angle);
+  mean->s = std::sin(best_angle);
+  mean->offset = best_offset;
   for(int k = 0; k < 5; ++k)
-    mean.b[k] = kink[k];
+    mean->b[k] = kink[k];
   return best;
 }
 template <class Iterator> double crease_ratio(Iterator first, Iterator last, double radius)
 {
-  Crease_mean unused;
-  return crease_fit(first, last, radius, unused);
+  return crease_fit(first, last, radius, nullptr);
 }
 
 /// Whether the own samples of a patch of radius `radius` cross a crease (see crease_min_offset): one of them
@@ -780,9 +779,8 @@ template <class Iterator> double crease_ratio(Iterator first, Iterator last, dou
 template <class Iterator>
 bool has_crease(Iterator first, Iterator last, double radius, double spacing, Crease_mean* mean = nullptr)
 {
-  Crease_mean unused;
   return !is_height_field_of_frame(first, last, radius, spacing, crease_min_offset) &&
-         crease_fit(first, last, radius, mean ? *mean : unused) > crease_min_ratio;
+         crease_fit(first, last, radius, mean, crease_min_ratio) > crease_min_ratio;
 }
 
 /// Where `kp.creases` and the own samples `[first, last)` of a patch cross a crease (has_crease()), the
