@@ -66,15 +66,23 @@ int main(int argc, char** argv)
     const auto t0 = std::chrono::steady_clock::now();
     if(!t.explain)
       psr::check_writable(output); // before the work, not after it
-    psr::Read_result in = psr::read_point_set(input);
-    if(in.points.empty())
-      throw psr::File_error(psr::no_point_message(in, input));
-    if(!quiet)
-      std::cout << "read " << in.points.size() << " points from " << input
-                << (in.has_normals ? " (with normals)" : " (no normals)") << "\n";
-    for(const std::string& message : psr::prepare_points(in, t.remove_outliers, input))
+    // each file read and prepared alone (its own normals, pose and density: multi-scan needs no registration)
+    const auto read_scan = [&](const std::string& name, const char* role) {
+      psr::Read_result r = psr::read_point_set(name);
+      if(r.points.empty())
+        throw psr::File_error(psr::no_point_message(r, name));
       if(!quiet)
-        std::cout << message << "\n";
+        std::cout << "read " << r.points.size() << " points from " << name
+                  << (r.has_normals ? " (with normals)" : " (no normals)") << role << "\n";
+      for(const std::string& message : psr::prepare_points(r, t.remove_outliers, name))
+        if(!quiet)
+          std::cout << message << "\n";
+      return r;
+    };
+    psr::Read_result in = read_scan(input, "");
+    std::vector<psr::Oriented_points> scans; // multi-scan: the other scans
+    for(const std::string& name : t.other_inputs)
+      scans.push_back(read_scan(name, ", another scan").points);
     if(t.explain)
     {
       const psr::Report r = psr::estimate_parameters(in.points, o);
@@ -118,7 +126,24 @@ int main(int argc, char** argv)
       return 0;
     }
     psr::Report report;
-    psr::Oriented_points out = psr::super_resolve(in.points, o, &report);
+    psr::Oriented_points out;
+    if(scans.empty())
+      out = psr::super_resolve(in.points, o, &report);
+    else
+    {
+      scans.insert(scans.begin(), in.points);
+      try
+      {
+        out = psr::super_resolve_scans(scans, o, &report);
+      }
+      catch(const CGAL::Point_set_super_resolution::Invalid_input& e)
+      {
+        // an other scan's fault names its file
+        if(e.scan() > 0 && static_cast<std::size_t>(e.scan()) <= t.other_inputs.size())
+          throw psr::File_error(t.other_inputs[static_cast<std::size_t>(e.scan()) - 1] + ": " + e.what());
+        throw;
+      }
+    }
     if(tty)
       std::fprintf(stderr, "\r    \r");
     if(report.cancelled || interrupted.load())
@@ -149,6 +174,21 @@ int main(int argc, char** argv)
         std::cout << "merged similar samples: " << report.number_of_patches_with_merged_samples
                   << " patches refitted with " << report.mean_number_of_merged_samples
                   << " samples of their similar patches each\n";
+      if(!scans.empty())
+      {
+        std::cout << "similar patches merged, by scan:";
+        for(const auto& scan : report.scans)
+          std::cout << " " << (scan.scan_index == 0 ? input : t.other_inputs[scan.scan_index - 1]) << " "
+                    << scan.number_of_merged_similar_patches << " (of " << scan.number_of_patches << " patches);";
+        std::cout << "\n";
+        if(!report.merge_similar_samples)
+          std::cout << "warning: the merge did not run (see --explain), so the other scans were not used\n";
+        else
+          for(const auto& scan : report.scans)
+            if(scan.scan_index > 0 && scan.number_of_merged_similar_patches == 0)
+              std::cout << "warning: " << t.other_inputs[scan.scan_index - 1]
+                        << " lent no similar patch (is it of the same texture, at a similar density?)\n";
+      }
       if(report.number_of_duplicate_points)
         std::cout << "warning: ignored " << report.number_of_duplicate_points << " duplicated points\n";
       if(report.number_of_approximate_searches * 10 > report.number_of_patches)

@@ -331,6 +331,90 @@ TEST(EndToEnd, SimilarPatchesThatDoNotHelpAreNotUsed)
   EXPECT_LT(t.qsr.accuracy, 1.02 * tp.qsr.accuracy);
 }
 
+/// Multi-scan (issue 11): `scans` partial scans of a textured shape (psr::make_multi_scan(): each seen from its own
+/// direction, 10% (the others 7.5 to 12.5%) of a truth of 10 `input_points` points over the whole surface, its own
+/// noise and pose), the target super-resolved alone and with the others (`sources` added as further scans, each other
+/// scan moved again by a turn of `motion` radians), to the same output size.
+struct Scans_outcome
+{
+  psr::Metrics alone, together;
+  psr::Report report;
+};
+
+Scans_outcome evaluate_scans(const std::string& name, std::size_t input_points, double period, std::size_t scans,
+                             double noise, const std::vector<psr::Oriented_points>& sources = {}, double motion = 0,
+                             bool alone = true)
+{
+  auto probe = psr::make_shape(name, 0.1, 0.);
+  const double spacing = std::sqrt(probe->area() / double(input_points));
+  auto shape = psr::make_shape(name, period * spacing, spacing / 3.);
+  const psr::Oriented_points truth = shape->sample(10 * input_points, 21);
+  psr::Multi_scan_options mo;
+  mo.scans = scans;
+  mo.noise_fraction = noise;
+  mo.seed = 5;
+  mo.smoothing_radius = 2. * period * spacing;
+  psr::Multi_scan data = psr::make_multi_scan(truth, shape->diagonal(), mo);
+  data.scans.insert(data.scans.end(), sources.begin(), sources.end());
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(motion, psr::Vec3(1., 2., 3.).normalized()).toRotationMatrix();
+  for(std::size_t k = 1; k < data.scans.size(); ++k)
+    for(psr::Oriented_point& q : data.scans[k])
+    {
+      q.p = turn * q.p + psr::Vec3(motion, -2. * motion, 0.);
+      q.n = turn * q.n;
+    }
+  psr::Qsr_options options;
+  options.output_count = 4 * data.scans[0].size();
+  auto dist = [&](const psr::Vec3& q) { return shape->distance(q); };
+  Scans_outcome o;
+  if(alone)
+    o.alone = psr::measure(psr::super_resolve(data.scans[0], options), data.target_truth, dist);
+  o.together = psr::measure(psr::super_resolve_scans(data.scans, options, &o.report), data.target_truth, dist);
+  std::printf("%s period %.1f, %zu scans (%zu points in the target): accuracy %.4g alone, %.4g with the others; "
+              "coverage %.4g, %.4g; similar patches merged per scan:",
+              name.c_str(), period, data.scans.size(), data.scans[0].size(), o.alone.accuracy, o.together.accuracy,
+              o.alone.coverage, o.together.coverage);
+  for(const auto& scan : o.report.scans)
+    std::printf(" %zu", scan.number_of_merged_similar_patches);
+  std::printf("\n");
+  return o;
+}
+
+// Multi-scan (issue 11, the paper's sections 3 and 7): three other partial scans of a bumpy sphere, each in its own
+// pose, density and noise, lend their patches to the target's merge. Measured (2,140 points in the target, 4x, 0.01%
+// noise): 0.00114 -> 0.000789 at 2.5 spacings per period (0.69), 0.000431 -> 0.000356 at 3 (0.82), 0.000186 ->
+// 0.000176 at 4 (0.95: the target alone is already near its noise), coverage the same (doc/results.md, session 48).
+// The other scans' poses do not matter (the descriptors are intrinsic): moved again, the accuracy is the same to
+// rounding (their descriptors' floating-point roundings change a few choices).
+TEST(MultiScan, OtherScansMakeTheTargetMoreAccurateWhateverTheirPoses)
+{
+  const Scans_outcome o = evaluate_scans("bumpy-sphere", 6000, 3., 4, 0.0001);
+  EXPECT_LT(o.together.accuracy, 0.9 * o.alone.accuracy);
+  EXPECT_LT(o.together.coverage, 1.01 * o.alone.coverage);
+  ASSERT_EQ(o.report.scans.size(), 4u);
+  for(const auto& scan : o.report.scans)
+    EXPECT_GT(scan.number_of_merged_similar_patches, 100u) << "scan " << scan.scan_index;
+  const Scans_outcome moved = evaluate_scans("bumpy-sphere", 6000, 3., 4, 0.0001, {}, 2.1, false);
+  EXPECT_NEAR(moved.together.accuracy, o.together.accuracy, 0.01 * o.together.accuracy);
+  EXPECT_NEAR(moved.together.coverage, o.together.coverage, 0.01 * o.together.coverage);
+}
+
+// A scan of an unrelated untextured shape (a smooth torus) added as a source changes nothing measurable: its patches
+// are not similar to the target's, and a twin is kept only where it predicts the target's own samples.
+TEST(MultiScan, AnUnrelatedUntexturedScanChangesNothing)
+{
+  auto torus = psr::make_shape("smooth-torus", 0., 0.);
+  psr::Degradation d;
+  d.keep_fraction = 0.1;
+  d.noise_fraction = 0.0001;
+  d.seed = 3;
+  const psr::Oriented_points unrelated = psr::degrade(torus->sample(30000, 4), torus->diagonal(), d);
+  const Scans_outcome o = evaluate_scans("bumpy-sphere", 6000, 3., 1, 0.0001, {unrelated});
+  EXPECT_NEAR(o.together.accuracy, o.alone.accuracy, 0.02 * o.alone.accuracy);
+  EXPECT_NEAR(o.together.coverage, o.alone.coverage, 0.01 * o.alone.coverage);
+  ASSERT_EQ(o.report.scans.size(), 2u);
+}
+
 TEST(EndToEnd, FilesRoundTrip)
 {
   auto shape = psr::make_shape("bumpy-sphere", 0.1, 0.01);

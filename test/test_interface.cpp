@@ -12,6 +12,7 @@
 #include <map>
 #include <optional>
 #include <random>
+#include <tuple>
 
 namespace {
 typedef CGAL::Exact_predicates_inexact_constructions_kernel K;
@@ -439,6 +440,104 @@ TEST(Interface, MergedSimilarSamplesAreReportedAndDeterministic)
   ASSERT_EQ(a.size(), b.size());
   for(std::size_t i = 0; i < a.size(); ++i)
     ASSERT_EQ(a[i].first, b[i].first) << i;
+}
+
+/// A point of a multi-scan call: a position, its normal, its scan's index.
+typedef std::tuple<K::Point_3, K::Vector_3, int> Scanned;
+
+/// `target` (scan 0) and `others` (scans 1, 2...), moved by `motion` (each other scan by its own rotation about
+/// an axis and a translation) in one range for the named parameter scan_index_map
+std::vector<Scanned> scans(const std::vector<PN>& target, const std::vector<std::vector<PN>>& others, double motion)
+{
+  std::vector<Scanned> all;
+  for(const PN& q : target)
+    all.emplace_back(q.first, q.second, 0);
+  for(std::size_t k = 0; k < others.size(); ++k)
+  {
+    const double a = motion * (1. + double(k)), c = std::cos(a), s = std::sin(a);
+    const K::Aff_transformation_3 t(c, -s, 0, 3. * motion, s, c, 0, -7. * motion, 0, 0, 1, 100. * motion);
+    for(const PN& q : others[k])
+      all.emplace_back(t(q.first), t(q.second), int(k) + 1);
+  }
+  return all;
+}
+
+template <typename NP> std::vector<PN> run_scans(const std::vector<Scanned>& in, const NP& np)
+{
+  std::vector<PN> out;
+  CGAL::super_resolve_point_set<CGAL::Parallel_tag>(in, std::back_inserter(out),
+                                                    np.point_map(CGAL::Nth_of_tuple_property_map<0, Scanned>())
+                                                        .normal_map(CGAL::Nth_of_tuple_property_map<1, Scanned>())
+                                                        .scan_index_map(CGAL::Nth_of_tuple_property_map<2, Scanned>()));
+  return out;
+}
+
+// Multi-scan (scan_index_map): the other scans lend their patches to the merge, the output is the super-resolution
+// of scan 0 alone; every point with index 0 is the single-scan call, byte for byte; the report counts each scan's
+// points, patches and similar patches merged.
+TEST(Interface, OtherScansLendTheirPatchesAndOneScanIsTheSingleScanCall)
+{
+  const auto target = bumpy_sphere(1000, 8);
+  PSR::Super_resolution_report single, alone, together;
+  const auto a = run(target, PSR::parameters::report(&single).point_map(pm).normal_map(nm));
+  const auto b = run_scans(scans(target, {}, 0.), PSR::parameters::report(&alone));
+  ASSERT_EQ(a.size(), b.size());
+  for(std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_EQ(a[i].first, b[i].first) << i;
+  ASSERT_EQ(alone.scans.size(), 1u);
+  EXPECT_EQ(alone.number_of_scans, 1u);
+  const auto c = run_scans(scans(target, {bumpy_sphere(1100, 9), bumpy_sphere(1200, 10)}, 0.7),
+                           PSR::parameters::report(&together).number_of_output_points(a.size()));
+  EXPECT_EQ(c.size(), a.size());
+  EXPECT_EQ(together.number_of_scans, 3u);
+  ASSERT_EQ(together.scans.size(), 3u);
+  EXPECT_EQ(together.scans[0].scan_index, 0);
+  EXPECT_EQ(together.scans[2].scan_index, 2);
+  EXPECT_EQ(together.scans[1].number_of_points, 1100u);
+  EXPECT_GT(together.scans[2].number_of_patches, 1000u);
+  // the other scans lend twins (measured: a sparser scan of 800 points lent 10), and the output is on scan 0's
+  // sphere
+  EXPECT_GT(together.scans[1].number_of_merged_similar_patches, 50u);
+  EXPECT_GT(together.scans[2].number_of_merged_similar_patches, 50u);
+  EXPECT_EQ(together.patch_radius, single.patch_radius);
+  EXPECT_EQ(together.number_of_super_resolution_bins, single.number_of_super_resolution_bins);
+  for(const PN& q : c)
+    ASSERT_LT(std::abs(std::sqrt(CGAL::to_double((q.first - CGAL::ORIGIN).squared_length())) - 1.), 0.05);
+}
+
+// A bad other scan is refused with its scan index; so is a call without a scan 0.
+TEST(Interface, BadOtherScansAreRefusedWithTheirIndex)
+{
+  const auto target = bumpy_sphere(1000, 8);
+  auto few = bumpy_sphere(5, 3);
+  auto unoriented = bumpy_sphere(1000, 4);
+  for(std::size_t i = 0; i < unoriented.size(); i += 2)
+    unoriented[i].second = -unoriented[i].second;
+  for(const auto& bad : {std::vector<std::vector<PN>>{bumpy_sphere(900, 5), few},
+                         std::vector<std::vector<PN>>{bumpy_sphere(900, 5), unoriented}})
+    try
+    {
+      run_scans(scans(target, bad, 0.3), PSR::parameters::default_values());
+      ADD_FAILURE() << "no exception";
+    }
+    catch(const PSR::Invalid_input& e)
+    {
+      EXPECT_EQ(e.scan(), 2) << e.what();
+      EXPECT_NE(std::string(e.what()).find("scan of index 2"), std::string::npos) << e.what();
+    }
+  std::vector<Scanned> none = scans(target, {}, 0.);
+  for(Scanned& q : none)
+    std::get<2>(q) = 3;
+  try
+  {
+    run_scans(none, PSR::parameters::default_values());
+    ADD_FAILURE() << "no exception";
+  }
+  catch(const PSR::Invalid_input& e)
+  {
+    EXPECT_EQ(e.scan(), -1);
+    EXPECT_NE(std::string(e.what()).find("scan index 0"), std::string::npos) << e.what();
+  }
 }
 
 // The merge runs where the scan has a detail for it: on a smooth sphere with noise of 0.1% of its radius,

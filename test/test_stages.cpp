@@ -2378,6 +2378,61 @@ TEST(SimilarSamples, TransportedPointIsWhereTheTwinHasIt)
   EXPECT_LT(worst, 1e-12);
 }
 
+// Multi-scan: two scans in one patch set, their coordinates overlapping (they are not registered). A query of scan
+// 1 takes the seeds of scan 1 near it, in scan 1's index; a seed's twin in scan 0 proposes the patches of scan 0
+// nearest where it has the query, and a twin in scan 1 those of scan 1 (their indices offset by the scan's first).
+TEST(SimilarSamples, PropagationAcrossScansProposesThePatchesOfTheTwinsScan)
+{
+  // scan 0: a 5 x 5 lattice of patches on z = 0; scan 1: the same lattice on z = 0, at the same coordinates
+  std::vector<Vec3> lattice;
+  for(int i = 0; i < 5; ++i)
+    for(int j = 0; j < 5; ++j)
+      lattice.emplace_back(0.1 * i, 0.1 * j, 0.);
+  std::vector<Local_frame> frames;
+  for(int k = 0; k < 2; ++k)
+    for(const Vec3& p : lattice)
+    {
+      Local_frame f;
+      f.origin = p;
+      f.t1 = Vec3::UnitX();
+      f.t2 = Vec3::UnitY();
+      f.n = Vec3::UnitZ();
+      frames.push_back(f);
+    }
+  const Point_index index0(lattice), index1(lattice);
+  Scan_layout layout;
+  layout.first = {0, 25};
+  layout.centres = {&index0, &index1};
+  EXPECT_EQ(layout.scan_of(24), 0u);
+  EXPECT_EQ(layout.scan_of(25), 1u);
+  EXPECT_EQ(layout.scan_of(49), 1u);
+  // the seed: patch 6 of scan 1 (the lattice's (1, 1)); its twin: patch 18 of scan 0 ((3, 3)), a pure shift
+  std::vector<std::uint8_t> is_seed(50, 0);
+  is_seed[25 + 6] = 1;
+  is_seed[6] = 1; // a seed of scan 0 at the same coordinates, which a query of scan 1 must not see
+  std::vector<std::vector<Oriented_match>> twins(50);
+  Oriented_match m;
+  m.patch = 18;
+  twins[25 + 6].push_back(m);
+  Oriented_match decoy;
+  decoy.patch = 0;
+  twins[6].push_back(decoy);
+  std::vector<std::uint32_t> out;
+  // the query: patch 7 of scan 1 ((1, 2)), 0.1 from the seed along v: the twin has it at (3, 4), patch 19 of scan 0
+  propagated_candidates(frames, index0, is_seed, twins, 25 + 7, 0.15, 4, 1, out, &layout);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0], 19u);
+  // the twin in scan 1 instead (patch 25 + 18): the proposal is scan 1's patch at (3, 4)
+  twins[25 + 6][0].patch = 25 + 18;
+  propagated_candidates(frames, index0, is_seed, twins, 25 + 7, 0.15, 4, 1, out, &layout);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0], 25u + 19u);
+  // without the layout (one scan), scan 0's query 7 takes scan 0's seed 6, whose twin is patch 0
+  propagated_candidates(frames, index0, is_seed, twins, 7, 0.15, 4, 1, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0], 1u); // (0, 1): where patch 0 has the query, 0.1 along v
+}
+
 // The merge's propagation (PatchMatch's idea): only the seeds, refitted patches 3 low-resolution bins
 // apart, search the kd-tree of 2048 candidates; the others rank the patches near where the seeds' twins
 // have them. On the bump lattice the merged fields are as accurate as when every patch searches (here a

@@ -194,6 +194,23 @@ for k in $(seq 1 60); do
 done
 check "60 random option sets end with the tool's own exit codes" "[ $bad -eq 0 ]"
 
+# multi-scan: other scans (their own sampling, pose, and here no normals) lend their patches to the first file's
+"$gen" bumpy-sphere "$dir/scan0.xyz" --points 1500 > /dev/null
+"$gen" bumpy-sphere "$dir/scan1.xyz" --points 1800 --seed 9 > /dev/null
+awk '{ print $3 + 5, $1, $2 - 3 }' "$dir/scan1.xyz" > "$dir/scan1_moved.xyz" # turned, moved, without normals
+out=$("$tool" "$dir/scan0.xyz" "$dir/scan1_moved.xyz" -o "$dir/multi.xyz" 2>&1); rc=$?
+check "multi-scan: the first file super-resolved with the other's similar patches, counted by file" "[ $rc -eq 0 ] && [ -s '$dir/multi.xyz' ] && echo \"\$out\" | grep -q 'scan1_moved.xyz [1-9][0-9]* (of'"
+: > "$dir/empty.xyz"
+err=$("$tool" "$dir/scan0.xyz" "$dir/empty.xyz" -o "$dir/multi_bad.xyz" 2>&1); rc=$?
+check "multi-scan: an empty other scan is an error naming it, and no output" "[ $rc -eq 1 ] && echo \"\$err\" | grep -q 'empty.xyz' && [ ! -e '$dir/multi_bad.xyz' ]"
+head -5 "$dir/scan1.xyz" > "$dir/five.xyz"
+err=$("$tool" "$dir/scan0.xyz" "$dir/five.xyz" -o "$dir/multi_bad.xyz" 2>&1); rc=$?
+check "multi-scan: a scan of 5 points is an error naming it" "[ $rc -eq 1 ] && echo \"\$err\" | grep -q 'five.xyz' && [ ! -e '$dir/multi_bad.xyz' ]"
+out=$("$tool" --no-merge "$dir/scan0.xyz" "$dir/scan1.xyz" -o "$dir/multi_nomerge.xyz" 2>&1); rc=$?
+check "multi-scan without the merge: done, with a warning that the other scans were not used" "[ $rc -eq 0 ] && echo \"\$out\" | grep -q 'warning: the merge did not run'"
+"$tool" --method apss "$dir/scan0.xyz" "$dir/scan1.xyz" -o "$dir/multi_apss.xyz" > /dev/null 2>&1; rc=$?
+check "multi-scan with a baseline method: a usage error" "[ $rc -eq 2 ]"
+
 # SIGINT: a clean stop, no output file
 "$gen" knurled-torus "$dir/big.xyz" --points 40000 --period 0.02 --amplitude 0.002 > /dev/null
 "$tool" "$dir/big.xyz" -o "$dir/int.xyz" --quiet & pid=$!

@@ -181,6 +181,31 @@ namespace CGAL {
        \cgalParamType{`CGAL::Point_set_super_resolution::Super_resolution_report*`}
        \cgalParamDefault{`nullptr`}
      \cgalParamNEnd
+     \cgalParamNBegin{scan_index_map}
+       \cgalParamDescription{multi-scan super-resolution (paper, sections 3 and 7): the index of the scan each
+                             point of `points` belongs to. The points of index `0` are the scan super-resolved;
+                             those of each other index are another scan of the object, or of an object sharing
+                             its geometric texture, in its own pose, density and noise, not registered with it:
+                             the patches are compared by descriptors intrinsic to the surface. The output is the
+                             super-resolution of scan `0` alone, in its coordinates. Every parameter (patch
+                             radius, grids, similarity radius, kernel) is chosen on scan `0` alone, as a call with
+                             its points only would; the other scans' patches are built with the same parameters
+                             and enter the merge (`merge_similar_samples`), where the similar patches of every
+                             patch are searched among all the scans' and refitted in every scan; without the merge
+                             (off, not run on a scan without a detail, or refused) the other scans are not used.
+                             The merge searches a fixed number of nearest candidates in its descriptor, so the
+                             radius it searches within shrinks as the scans add candidates (the paper's advice of a
+                             smaller similarity radius for more candidate patches). Time and memory grow with the
+                             sum of the scans' sizes (the memory guard counts them); the report's `scans` gives each
+                             scan's points, patches and the similar patches it lent. Points with index `0` only:
+                             the call without the map, to the bit.}
+       \cgalParamType{a model of `ReadablePropertyMap` whose key type is the value type of the iterator of
+                      `PointRange` and whose value type is an integer type}
+       \cgalParamDefault{unused: every point is of the scan super-resolved}
+       \cgalParamExtra{\throws `Point_set_super_resolution::Invalid_input` if no point has the index `0`, or if
+                       another scan has fewer than 10 valid points, all identical or collinear, or normals not
+                       consistently oriented (`Invalid_input::scan()` is its index)}
+     \cgalParamNEnd
      \cgalParamNBegin{geom_traits}
        \cgalParamDescription{an instance of a geometric traits class}
        \cgalParamType{a model of `Kernel`}
@@ -216,7 +241,8 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   typedef typename Kernel::Vector_3 Vector;
 
   std::vector<PSR::internal::Vec3> pts, nrm;
-  PSR::internal::read_oriented_points<ConcurrencyTag>(points, np, pts, nrm);
+  std::vector<PSR::internal::Source_scan> other_scans;
+  PSR::internal::read_scans<ConcurrencyTag>(points, np, pts, nrm, other_scans);
   const PSR::internal::Settings s = PSR::internal::read_settings<ConcurrencyTag>(np);
   PSR::Super_resolution_report* report_ptr = choose_parameter(get_parameter(np, PSR::internal_np::report),
                                                               static_cast<PSR::Super_resolution_report*>(nullptr));
@@ -225,7 +251,7 @@ OutputIterator super_resolve_point_set(const PointRange& points, OutputIterator 
   PSR::Super_resolution_report local_report;
   PSR::Super_resolution_report& report = report_ptr ? *report_ptr : local_report;
   std::vector<PSR::internal::Vec3> out_p, out_n;
-  if(!PSR::internal::super_resolve(pts, nrm, s, callback, report, out_p, out_n))
+  if(!PSR::internal::super_resolve(pts, nrm, other_scans, s, callback, report, out_p, out_n))
     return output;
   for(std::size_t i = 0; i < out_p.size(); ++i)
     *output++ = std::make_pair(Point(out_p[i].x(), out_p[i].y(), out_p[i].z()),
@@ -257,12 +283,13 @@ estimate_super_resolution_parameters(const PointRange& points, const NamedParame
   using parameters::choose_parameter;
   using parameters::get_parameter;
   std::vector<PSR::internal::Vec3> pts, nrm, out_p, out_n;
-  PSR::internal::read_oriented_points<ConcurrencyTag>(points, np, pts, nrm);
+  std::vector<PSR::internal::Source_scan> other_scans;
+  PSR::internal::read_scans<ConcurrencyTag>(points, np, pts, nrm, other_scans);
   const PSR::internal::Settings s = PSR::internal::read_settings<ConcurrencyTag>(np);
   const std::function<bool(double)> callback =
       choose_parameter(get_parameter(np, internal_np::callback), std::function<bool(double)>());
   PSR::Super_resolution_report report;
-  PSR::internal::super_resolve(pts, nrm, s, callback, report, out_p, out_n, true);
+  PSR::internal::super_resolve(pts, nrm, other_scans, s, callback, report, out_p, out_n, true);
   return report;
 }
 

@@ -43,11 +43,19 @@ private:
 
 /// \ingroup PkgPointSetSuperResolutionRef
 /// Thrown when the input point set carries no surface that can be fitted (too few points, all points
-/// identical or collinear, missing or invalid normals).
+/// identical or collinear, missing or invalid normals). In a multi-scan call (`scan_index_map`), `scan()`
+/// is the scan index of the other scan at fault, -1 when it is the scan super-resolved.
 class Invalid_input : public Super_resolution_error
 {
 public:
-  explicit Invalid_input(const std::string& why) : Super_resolution_error("invalid input: " + why) {}
+  explicit Invalid_input(const std::string& why, long long scan = -1)
+      : Super_resolution_error("invalid input: " + why), m_scan(scan)
+  {}
+  /// the scan index of the other scan the error is about, -1 for the scan super-resolved
+  long long scan() const { return m_scan; }
+
+private:
+  long long m_scan;
 };
 
 /// \ingroup PkgPointSetSuperResolutionRef
@@ -91,6 +99,8 @@ struct Super_resolution_report
   /// without a detail for it (see its reason in `parameter_reasons`)
   bool merge_similar_samples = true;
   int number_of_threads = 1;
+  /// the scans of a multi-scan call (`scan_index_map`): 1 + the number of other scans
+  std::size_t number_of_scans = 1;
   // counts
   std::size_t number_of_input_points = 0;
   std::size_t number_of_dropped_points = 0;   ///< non-finite input points or normals, ignored
@@ -114,6 +124,17 @@ struct Super_resolution_report
   /// found in every orientation (the named parameter `merge_similar_samples`; 0 without it)
   std::size_t number_of_patches_with_merged_samples = 0;
   double mean_number_of_merged_samples = 0; ///< similar patches' samples added per such patch
+  /// per scan (its scan index, the scan super-resolved first, then the other scans in increasing index; one
+  /// entry, index 0, without `scan_index_map`): its valid points, its patches, and the similar patches whose
+  /// samples the merged fine heights took (the merge's last pass; 0 everywhere when the merge did not run)
+  struct Scan_summary
+  {
+    long long scan_index = 0;
+    std::size_t number_of_points = 0;
+    std::size_t number_of_patches = 0;
+    std::size_t number_of_merged_similar_patches = 0;
+  };
+  std::vector<Scan_summary> scans;
   /// the kernel of the fine heights, chosen by leave-one-out (0: the local linear estimator)
   double kernel_length = 0;
   double kernel_nugget = 0;
@@ -180,6 +201,10 @@ enum evaluation_switches_t
 {
   evaluation_switches
 };
+enum scan_index_map_t
+{
+  scan_index_map
+};
 } // namespace internal_np
 
 namespace internal {
@@ -239,6 +264,7 @@ struct Named_parameters : CGAL::Named_function_parameters<T, Tag, Base>
                                   CGAL_PSR_add_named_parameter(merge_similar_samples_t, merge_similar_samples)
                                       CGAL_PSR_add_named_parameter(report_t, report)
                                           CGAL_PSR_add_named_parameter(evaluation_switches_t, evaluation_switches)
+                                              CGAL_PSR_add_named_parameter(scan_index_map_t, scan_index_map)
 #undef CGAL_PSR_add_named_parameter
 
   // CGAL's own named parameters (CGAL's list, in 5.5 and 6), returning this package's chain so that its
@@ -289,6 +315,7 @@ CGAL_PSR_add_free_parameter(patch_radius_t, patch_radius)
                                 CGAL_PSR_add_free_parameter(merge_similar_samples_t, merge_similar_samples)
                                     CGAL_PSR_add_free_parameter(report_t, report)
                                         CGAL_PSR_add_free_parameter(evaluation_switches_t, evaluation_switches)
+                                            CGAL_PSR_add_free_parameter(scan_index_map_t, scan_index_map)
 
 // CGAL's own named parameters as the start of this package's chain
 #define CGAL_PSR_add_cgal_free_parameter(X, Y, Z)                                                                      \

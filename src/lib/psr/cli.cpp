@@ -16,9 +16,12 @@
 namespace psr {
 
 const char* const tool_usage =
-    "usage: super_resolve INPUT -o OUTPUT [options]\n"
+    "usage: super_resolve INPUT [MORE ...] -o OUTPUT [options]\n"
     "  INPUT   .xyz (3 or 6 columns), .ply or .off; normals are estimated when missing, and oriented\n"
     "          when their signs are not consistent\n"
+    "  MORE    other scans of the object, or of objects sharing its texture, each in its own pose,\n"
+    "          density and format (no registration): their similar patches enhance INPUT, the one\n"
+    "          super-resolved (multi-scan, through the merge; qsr only)\n"
     "  OUTPUT  .xyz (x y z nx ny nz) or .ply (binary, with normals)\n"
     "options:\n"
     "  --patch-radius R       patch radius (default: 6 average spacings, at most half the radius of\n"
@@ -91,6 +94,8 @@ void check_arguments(const Tool_options& t)
     throw Usage_error("no input file");
   if(t.explain && t.method != "qsr")
     throw Usage_error("--explain explains the parameters of the qsr method only");
+  if(!t.other_inputs.empty() && t.method != "qsr")
+    throw Usage_error("other scans (" + t.other_inputs.front() + ") are for the qsr method only");
   if(t.output.empty() && t.explain)
     return;
   if(t.output.empty())
@@ -98,9 +103,12 @@ void check_arguments(const Tool_options& t)
   {
     // refuse to overwrite the input: the same path, or another name of the same file
     struct stat a, b;
-    if(t.input == t.output || (::stat(t.input.c_str(), &a) == 0 && ::stat(t.output.c_str(), &b) == 0 &&
-                               a.st_dev == b.st_dev && a.st_ino == b.st_ino))
-      throw Usage_error("the output '" + t.output + "' is the input file");
+    std::vector<std::string> inputs = t.other_inputs;
+    inputs.insert(inputs.begin(), t.input);
+    for(const std::string& in : inputs)
+      if(in == t.output || (::stat(in.c_str(), &a) == 0 && ::stat(t.output.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
+                            a.st_ino == b.st_ino))
+        throw Usage_error("the output '" + t.output + "' is the input file" + (in == t.input ? "" : " " + in));
   }
   const std::string ext = extension(t.output);
   if(ext != ".xyz" && ext != ".ply")
@@ -186,7 +194,7 @@ Tool_options parse_arguments(const std::vector<std::string>& args)
     else if(t.input.empty())
       t.input = a;
     else
-      throw Usage_error("unexpected argument '" + a + "'");
+      t.other_inputs.push_back(a);
     if(has_attached && !value_taken)
       throw Usage_error("option " + a + " takes no value");
   }

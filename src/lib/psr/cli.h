@@ -25,6 +25,8 @@ struct Usage_error : std::runtime_error
 struct Tool_options
 {
   std::string input, output;
+  /// multi-scan: the other scans, which lend their patches to the input's super-resolution (no registration)
+  std::vector<std::string> other_inputs;
   Qsr_options qsr;
   std::string method = "qsr";
   bool remove_outliers = false;

@@ -98,6 +98,67 @@ Oriented_points degrade(const Oriented_points& truth, double diagonal, const Deg
   return kept;
 }
 
+Multi_scan make_multi_scan(const Oriented_points& truth, double diagonal, const Multi_scan_options& o)
+{
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> U(0., 1.);
+  std::normal_distribution<double> G(0., 1.);
+  Multi_scan m;
+  std::vector<Vec3> facing_normal(truth.size());
+  for(std::size_t i = 0; i < truth.size(); ++i)
+    facing_normal[i] = truth[i].n;
+  if(o.smoothing_radius > 0)
+  {
+    const PSRI::Point_index index(positions(truth));
+#pragma omp parallel
+    {
+      std::vector<std::uint32_t> near;
+#pragma omp for schedule(dynamic, 256)
+      for(long long i = 0; i < static_cast<long long>(truth.size()); ++i)
+      {
+        index.radius_query(truth[i].p, o.smoothing_radius, near);
+        Vec3 sum = Vec3::Zero();
+        for(std::uint32_t j : near)
+          sum += truth[j].n;
+        if(sum.norm() > 0)
+          facing_normal[i] = sum.normalized();
+      }
+    }
+  }
+  const double golden = 3.14159265358979323846 * (3. - std::sqrt(5.));
+  for(std::size_t k = 0; k < o.scans; ++k)
+  {
+    // the golden-angle spiral over the sphere of directions, scan k its k-th point
+    const double z = 1. - (2. * double(k) + 1.) / double(o.scans), r = std::sqrt(std::max(0., 1. - z * z));
+    const Vec3 view = Vec3(r * std::cos(golden * double(k)), r * std::sin(golden * double(k)), z).normalized();
+    Oriented_points seen;
+    for(std::size_t i = 0; i < truth.size(); ++i)
+      if(facing_normal[i].dot(view) > o.facing)
+        seen.push_back(truth[i]);
+    Degradation d;
+    d.keep_fraction = o.keep_fraction * (k == 0 ? 1. : 0.75 + 0.5 * U(rng));
+    d.noise_fraction = o.noise_fraction * (k == 0 ? 1. : 0.75 + 0.5 * U(rng));
+    d.seed = o.seed * 1000 + k;
+    Oriented_points scan = degrade(seen, diagonal, d);
+    if(k == 0)
+      m.target_truth = seen;
+    else
+    {
+      // a random rotation (a uniform unit quaternion) and a translation of up to 10 diagonals
+      const Eigen::Quaterniond q = Eigen::Quaterniond(G(rng), G(rng), G(rng), G(rng)).normalized();
+      const Eigen::Matrix3d R = q.toRotationMatrix();
+      const Vec3 t = 10. * diagonal * Vec3(2. * U(rng) - 1., 2. * U(rng) - 1., 2. * U(rng) - 1.);
+      for(Oriented_point& p : scan)
+      {
+        p.p = R * p.p + t;
+        p.n = R * p.n;
+      }
+    }
+    m.scans.push_back(std::move(scan));
+  }
+  return m;
+}
+
 Metrics measure(const Oriented_points& output, const Oriented_points& truth,
                 const std::function<double(const Vec3&)>& distance_to_surface)
 {

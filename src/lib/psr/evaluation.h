@@ -26,6 +26,33 @@ struct Degradation
 /// them like the truth's (the protocol of doc/evaluation.md).
 Oriented_points degrade(const Oriented_points& truth, double diagonal, const Degradation& d);
 
+/// Several partial scans of one surface (multi-scan super-resolution, issue 11).
+struct Multi_scan_options
+{
+  std::size_t scans = 4;      ///< the target and the others
+  double keep_fraction = 0.1; ///< of the truth's points a viewer sees, for the target (the others 0.75 to 1.25 of it)
+  double noise_fraction = 0;  ///< the target's (the others 0.75 to 1.25 of it)
+  /// a viewer sees the truth's points whose normal is within acos(facing) of the direction towards it
+  double facing = 0.3;
+  /// the facing is judged on the truth's normals averaged within this radius (the surface under its texture,
+  /// whose slopes a scanner facing the surface sees; 0: the truth's own normals)
+  double smoothing_radius = 0;
+  std::uint64_t seed = 1;
+};
+
+struct Multi_scan
+{
+  /// scans[0] is the target, in the truth's coordinates; each other scan is seen from another direction
+  /// (golden-angle spiral), with its own subsampling and noise, moved by a random rigid motion
+  std::vector<Oriented_points> scans;
+  /// the truth's points the target's viewer sees: the truth of the metrics' coverage
+  Oriented_points target_truth;
+};
+
+/// The scans of `truth` (dense samples of a shape of diagonal `diagonal`) as `o` says; each one degraded
+/// (degrade(): its normals estimated and oriented like the truth's) before its motion.
+Multi_scan make_multi_scan(const Oriented_points& truth, double diagonal, const Multi_scan_options& o);
+
 struct Metrics
 {
   double coverage = 0;              ///< RMSE from each ground-truth point to its nearest output point

@@ -45,6 +45,11 @@ double orientation_conflict_fraction(const Oriented_points& points);
 /// on bad input or parameters.
 Oriented_points super_resolve(const Oriented_points& input, const Qsr_options& options, Report* report = nullptr);
 
+/// Multi-scan: runs CGAL::super_resolve_point_set() on `scans[0]` with the other scans lending their patches
+/// (the named parameter scan_index_map, each scan's index its position in `scans`).
+Oriented_points super_resolve_scans(const std::vector<Oriented_points>& scans, const Qsr_options& options,
+                                    Report* report = nullptr);
+
 /// Runs CGAL::estimate_super_resolution_parameters() on `input`: the parameters a run would choose,
 /// and why (Report::parameter_reasons).
 Report estimate_parameters(const Oriented_points& input, const Qsr_options& options);

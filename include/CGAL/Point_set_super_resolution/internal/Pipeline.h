@@ -5,7 +5,7 @@
 //
 // The pipeline of CGAL::super_resolve_point_set() on one scan, in internal types: Pipeline::run() is
 // the data flow, descriptors -> similar patches -> fine fields (-> merged similar samples) -> projection
-// -> resampling, one stage function each.
+// -> resampling, one stage function each. Other scans (multi-scan) lend their patches to the merge.
 
 #ifndef CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PIPELINE_H
 #define CGAL_POINT_SET_SUPER_RESOLUTION_INTERNAL_PIPELINE_H
@@ -29,6 +29,7 @@
 #include <deque>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <new>
 #include <optional>
 #include <string>
@@ -187,11 +188,17 @@ inline double orientation_conflict_fraction(const std::vector<Vec3>& points, con
 class Pipeline
 {
 public:
+  /// `other_scans` (multi-scan): scans whose patches the merge (stage 4b) searches too, in their own
+  /// coordinates; every parameter is chosen on `points` alone, as in a run without them.
   Pipeline(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, const Settings& settings,
-           Progress& progress, Super_resolution_report& report)
+           Progress& progress, Super_resolution_report& report,
+           const std::vector<Source_scan>& other_scans = std::vector<Source_scan>())
       : points(points), normals(normals), s(settings), progress(progress), report(report), n(points.size()),
-        threads(settings.threads)
-  {}
+        threads(settings.threads), other_scans(other_scans)
+  {
+    for(const Source_scan& o : other_scans)
+      other_points += o.points.size();
+  }
 
   /// The own samples' leave-one-out errors (alone, merged) of a merge that was refused, if it was: run()
   /// then returned false without being cancelled, and a run without the merge is to be made.
@@ -200,8 +207,8 @@ public:
   /// Returns false when cancelled, or when the merge was refused (refused_merge()).
   bool run(std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
   {
-    return choose_the_parameters() && super_resolve_the_patches() && (!merge || merge_similar_patches_samples()) &&
-           project_candidates() && resample(out_points, out_normals);
+    return choose_the_parameters() && describe_the_other_scans() && super_resolve_the_patches() &&
+           (!merge || merge_similar_patches_samples()) && project_candidates() && resample(out_points, out_normals);
   }
 
   /// The stages up to the last parameter chosen (the fine grid, from the similar patches), each with
@@ -443,7 +450,9 @@ private:
   void check_memory(int sr, bool after_similar_patches)
   {
     const std::size_t out = static_cast<std::size_t>(output_bound(sr));
-    const double need = estimated_peak_bytes(n, samples_per_patch, s.lr_side, sr, s.max_similar, out, merge);
+    // the other scans' patches, descriptors and fine fields are held as this scan's are (not their output)
+    const double need = estimated_peak_bytes(n + (merge ? other_points : 0), samples_per_patch, s.lr_side, sr,
+                                             s.max_similar, out, merge);
     const double held = after_similar_patches
                             ? estimated_bytes_held_before_synthesis(n, samples_per_patch, s.lr_side, s.max_similar)
                             : 0.;
@@ -590,6 +599,101 @@ private:
     return true;
   }
 
+  /// Stages 1 and 2 on the other scans (multi-scan), with this scan's patch parameters: their patches follow
+  /// this scan's in `patches` (`layout`), for stages 4 and 4b; stage 3 and the parameters were this scan's alone.
+  /// Without the merge nothing of them is used.
+  bool describe_the_other_scans()
+  {
+    report.number_of_scans = 1 + other_scans.size();
+    report.scans.assign(1, Super_resolution_report::Scan_summary());
+    report.scans[0].number_of_points = n;
+    report.scans[0].number_of_patches = valid_patches;
+    for(const Source_scan& o : other_scans)
+    {
+      Super_resolution_report::Scan_summary summary;
+      summary.scan_index = o.scan_index;
+      summary.number_of_points = o.points.size();
+      report.scans.push_back(summary);
+    }
+    if(other_scans.empty())
+      return true;
+    if(!merge)
+    {
+      because("other scans",
+              "unused: the merge of similar samples, through which they lend their patches, does not run");
+      return true;
+    }
+    progress.begin_stage(0.5, 0.);
+    for(std::size_t k = 0; k < other_scans.size(); ++k)
+    {
+      const Source_scan& o = other_scans[k];
+      other_index.emplace_back(new Point_index());
+      Point_index& idx = *other_index.back();
+      idx.reset(o.points);
+      const Neighbourhood_statistics stats = neighbourhood_statistics(o.points, o.normals, idx, threads, progress);
+      if(progress.cancelled())
+        return false;
+      if(stats.orientation_conflict_fraction > maximum_orientation_conflict_fraction)
+        throw Invalid_input(
+            "the normals of the scan of index " + std::to_string(o.scan_index) + " are not consistently oriented: " +
+                std::to_string(static_cast<int>(std::lround(100 * stats.orientation_conflict_fraction))) +
+                "% of neighbouring normals point to opposite sides of the surface; orient them first",
+            o.scan_index);
+      Patch_set other;
+      build_patch_set(o.points, o.normals, idx, pp, threads, progress, other);
+      if(progress.cancelled())
+        return false;
+      std::size_t valid = 0;
+      for(std::uint8_t v : other.patch_valid)
+        valid += v;
+      report.scans[k + 1].number_of_patches = valid;
+      append_patches(other);
+      layout.first.push_back(patches.size() - other.size());
+      layout.centres.push_back(&idx);
+    }
+    stage_done("other scans' frames and descriptors");
+    return true;
+  }
+
+  /// `other`'s patches after those of `patches` (the same grids).
+  void append_patches(const Patch_set& other)
+  {
+    const std::size_t base = patches.samples.size();
+    patches.frames.insert(patches.frames.end(), other.frames.begin(), other.frames.end());
+    patches.patch_valid.insert(patches.patch_valid.end(), other.patch_valid.begin(), other.patch_valid.end());
+    patches.sample_offset.pop_back(); // this set's end is the other's start
+    for(std::size_t off : other.sample_offset)
+      patches.sample_offset.push_back(base + off);
+    patches.samples.insert(patches.samples.end(), other.samples.begin(), other.samples.end());
+    patches.heights.insert(patches.heights.end(), other.heights.begin(), other.heights.end());
+    patches.bin_valid.insert(patches.bin_valid.end(), other.bin_valid.begin(), other.bin_valid.end());
+  }
+
+  /// After the merge, what stages 5 and 6 read is this scan's patches alone, as in a run without other scans.
+  void drop_the_other_scans()
+  {
+    if(layout.scans() == 1)
+      return;
+    const int nsr = surface.grid.size();
+    patches.frames.resize(n);
+    patches.patch_valid.resize(n);
+    patches.sample_offset.resize(n + 1);
+    patches.samples.resize(patches.sample_offset[n]);
+    patches.heights.resize(n * patches.lr_grid.size());
+    patches.bin_valid.resize(n * patches.lr_grid.size());
+    surface.heights.resize(n * nsr);
+    surface.bin_valid.resize(n * nsr);
+    surface.patch_valid.resize(n);
+    if(!surface.combined.empty())
+      surface.combined.resize(n);
+    if(!surface.anisotropy.empty())
+      surface.anisotropy.resize(n);
+    if(!surface.height_field.empty())
+      surface.height_field.resize(n);
+    layout = Scan_layout();
+    other_index.clear();
+  }
+
   /// Stage 4: the fine field of every patch (stage 4b, when it runs, shares its span of the progress).
   bool super_resolve_the_patches()
   {
@@ -600,11 +704,13 @@ private:
     surface.sigma = proximity_scale(patches.lr_grid.bin_width);
     surface.height_field = height_fields_of_frames(patches, s.patch_radius, spacing);
     const int nsr = surface.grid.size();
-    surface.heights.assign(n * nsr, 0.f);
-    surface.bin_valid.assign(n * nsr, 0);
-    surface.patch_valid.assign(n, 0);
+    // with other scans (multi-scan), theirs too: the merge finds and registers them on their fine fields
+    const std::size_t all = patches.size();
+    surface.heights.assign(all * nsr, 0.f);
+    surface.bin_valid.assign(all * nsr, 0);
+    surface.patch_valid.assign(all, 0);
     if(merge && s.kernel.length > 0)
-      surface.anisotropy.assign(n, Kernel_anisotropy());
+      surface.anisotropy.assign(all, Kernel_anisotropy());
     struct Ws
     {
       std::vector<Weighted_sample> scratch;
@@ -613,8 +719,8 @@ private:
     };
     std::vector<Ws> ws(threads);
     const std::vector<std::uint32_t> no_sets;
-    std::vector<std::uint8_t> used_similar(n, 0);
-    parallel_for(n, threads, progress, [&](std::size_t i, int t) {
+    std::vector<std::uint8_t> used_similar(all, 0);
+    parallel_for(all, threads, progress, [&](std::size_t i, int t) {
       if(!patches.patch_valid[i])
         return;
       Height_field& f = ws[t].field;
@@ -624,7 +730,7 @@ private:
       // period 4: up to 4% on the textures, 12% on the smooth torus at 0.01% noise and 28% at 0.1%; doc/results.md,
       // session 12). The similar patches still set the fine grid (m_sr, from their weights).
       std::vector<Match> none;
-      std::vector<Match>& used = s.kernel_heights && !s.similar_prior ? none : matches[i];
+      std::vector<Match>& used = (s.kernel_heights && !s.similar_prior) || i >= n ? none : matches[i];
       used_similar[i] = synthesize_patch(sources, 0, static_cast<std::uint32_t>(i), used, no_sets, surface.grid,
                                          s.robust, 0, patches.lr_grid.bin_width, f, ws[t].scratch, ws[t].hf, s.kernel,
                                          surface.anisotropy.empty() ? nullptr : &surface.anisotropy[i]);
@@ -652,13 +758,28 @@ private:
     progress.begin_stage(0.6, 0.15);
     // two fifths of the patches, spread over the surface, refitted within 5 spacings of their centres; the
     // projection combines those, as many of them as it did of all the patches
-    const std::vector<std::uint8_t> refit =
-        spread_patches(points, index, surface.patch_valid, merge_patch_spacing * spacing);
+    std::vector<std::uint8_t> refit = spread_patches(points, index, surface.patch_valid, merge_patch_spacing * spacing);
+    // the other scans' patches too, over each scan: their fields, merged in the first pass, are searched and
+    // registered in the second as this scan's are (refitted, those of a 1,100-point scan lent 10 times as many twins
+    // to a 1,000-point one; doc/results.md, session 48)
+    for(std::size_t k = 1; k < layout.scans(); ++k)
+    {
+      const std::size_t first = layout.first[k], last = k + 1 < layout.scans() ? layout.first[k + 1] : patches.size();
+      const std::vector<std::uint8_t> valid(surface.patch_valid.begin() + first, surface.patch_valid.begin() + last);
+      const std::vector<std::uint8_t> spread =
+          spread_patches(other_scans[k - 1].points, *layout.centres[k], valid, merge_patch_spacing * spacing);
+      refit.insert(refit.end(), spread.begin(), spread.end());
+    }
     Similar_samples_parameters merge_parameters;
     merge_parameters.refit = &refit;
     merge_parameters.fit_radius = merge_fit_spacings * spacing;
+    layout.centres[0] = &index;
+    if(layout.scans() > 1)
+      merge_parameters.scans = &layout;
     const Similar_samples_summary summary =
         merge_similar_samples(patches, surface, s.kernel, s.robust, merge_parameters, threads, progress);
+    drop_the_other_scans();
+    refit.resize(n);
     if(progress.cancelled())
       return false;
     if(summary.refused)
@@ -675,6 +796,8 @@ private:
         double(n), std::lround(double(surface.k) * double(n) / double(std::max<std::size_t>(1, combined)))));
     report.number_of_patches_with_merged_samples = summary.patches_merged;
     report.mean_number_of_merged_samples = summary.mean_similar_samples;
+    for(std::size_t k = 0; k < summary.merged_twins_per_scan.size() && k < report.scans.size(); ++k)
+      report.scans[k].number_of_merged_similar_patches = summary.merged_twins_per_scan[k];
     if(s.observer)
       s.observer->super_resolved_patches(surface);
     stage_done("merged similar samples");
@@ -829,18 +952,22 @@ private:
   bool merge = false;                                                 ///< whether stage 4b runs
   std::optional<std::pair<double, double>> refused_merge_errors;      ///< refused_merge()
   double spacing = 0;                                                 ///< the average spacing of the points
-  double samples_per_patch = 0;            ///< gathered per patch, on average (for the memory guard)
-  double area = 0;                         ///< of the surface
-  Patch_parameters pp;                     ///< of the patches' frames and descriptors
-  Patch_set patches;                       ///< stages 1 and 2
-  std::size_t valid_patches = 0;           ///< patches whose fit succeeded
-  std::vector<const Patch_set*> sources;   ///< the patch sets searched (this scan's)
-  std::optional<Descriptor_index> dindex;  ///< of their descriptors
-  std::vector<std::vector<Match>> matches; ///< each patch's similar patches (stage 3, freed after stage 4)
-  Super_resolved_surface surface;          ///< stage 4 (and 4b)
-  double d_sr = 0;                         ///< the fine bins' width
-  std::size_t output_count = 0;            ///< the output's size
-  std::vector<Vec3> cp, cn;                ///< the candidates and their normals (stage 5)
+  double samples_per_patch = 0;                ///< gathered per patch, on average (for the memory guard)
+  double area = 0;                             ///< of the surface
+  Patch_parameters pp;                         ///< of the patches' frames and descriptors
+  Patch_set patches;                           ///< stages 1 and 2
+  std::size_t valid_patches = 0;               ///< patches whose fit succeeded
+  std::vector<const Patch_set*> sources;       ///< the patch sets searched (this scan's)
+  std::optional<Descriptor_index> dindex;      ///< of their descriptors
+  std::vector<std::vector<Match>> matches;     ///< each patch's similar patches (stage 3, freed after stage 4)
+  Super_resolved_surface surface;              ///< stage 4 (and 4b)
+  double d_sr = 0;                             ///< the fine bins' width
+  std::size_t output_count = 0;                ///< the output's size
+  std::vector<Vec3> cp, cn;                    ///< the candidates and their normals (stage 5)
+  const std::vector<Source_scan>& other_scans; ///< multi-scan: the scans lending their patches
+  std::size_t other_points = 0;                ///< their points, in total
+  std::vector<std::unique_ptr<Point_index>> other_index; ///< of their points, until the merge is done
+  Scan_layout layout;                                    ///< where their patches are in `patches`
 };
 
 /// The points of `points` kept in `pts` (and their normals, normalised, in `nrm`): those with finite
@@ -907,7 +1034,8 @@ inline std::size_t remove_exact_duplicates(std::vector<Vec3>& pts, std::vector<V
 /// are look-alikes (CGAL's blobby.off with the mesh texture: 0.00205 with the merge, 0.00167 without;
 /// doc/results.md, session 41). Its progress continues from where the refused run stopped; the report
 /// is the new run's, with the refused run's stage times and the reason. Returns whether it finished.
-inline bool run_without_the_merge(const std::vector<Vec3>& pts, const std::vector<Vec3>& nrm, const Settings& s,
+inline bool run_without_the_merge(const std::vector<Vec3>& pts, const std::vector<Vec3>& nrm,
+                                  const std::vector<Source_scan>& other_scans, const Settings& s,
                                   const std::function<bool(double)>& callback, Progress& progress,
                                   const std::pair<double, double>& refused, Super_resolution_report& report,
                                   std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals)
@@ -923,7 +1051,7 @@ inline bool run_without_the_merge(const std::vector<Vec3>& pts, const std::vecto
   report.number_of_duplicate_points = first.number_of_duplicate_points;
   for(const auto& t : first.stage_seconds)
     report.stage_seconds.emplace_back("refused merge run: " + t.first, t.second);
-  Pipeline pipeline(pts, nrm, without, again, report);
+  Pipeline pipeline(pts, nrm, without, again, report, other_scans);
   const bool done = pipeline.run(out_points, out_normals);
   report.estimated_memory_bytes = std::max(report.estimated_memory_bytes, first.estimated_memory_bytes);
   for(auto& r : report.parameter_reasons)
@@ -936,11 +1064,39 @@ inline bool run_without_the_merge(const std::vector<Vec3>& pts, const std::vecto
   return done;
 }
 
+/// The other scans of a multi-scan run as the pipeline takes them: each scan's points with finite
+/// coordinates and normals, without duplicates; Invalid_input (with the scan's index) for a scan with fewer
+/// than 10 of them, all identical or collinear.
+inline std::vector<Source_scan> clean_scans(const std::vector<Source_scan>& scans)
+{
+  std::vector<Source_scan> clean(scans.size());
+  for(std::size_t k = 0; k < scans.size(); ++k)
+  {
+    clean[k].scan_index = scans[k].scan_index;
+    keep_finite_points(scans[k].points, scans[k].normals, clean[k].points, clean[k].normals);
+    remove_exact_duplicates(clean[k].points, clean[k].normals);
+    try
+    {
+      check_spread(clean[k].points);
+    }
+    catch(const Invalid_input& e)
+    {
+      const std::string what = e.what(), prefix = "invalid input: ";
+      throw Invalid_input("the scan of index " + std::to_string(scans[k].scan_index) + ": " +
+                              what.substr(what.rfind(prefix, 0) == 0 ? prefix.size() : 0),
+                          scans[k].scan_index);
+    }
+  }
+  return clean;
+}
+
 /// The pipeline on one scan: drops the points with non-finite coordinates or normals, or zero normals,
 /// resolves the thread count, runs the stages (with `parameters_only`, those that choose the parameters,
-/// and writes no output). Settings with 0 take their automatic values.
+/// and writes no output). Settings with 0 take their automatic values. `other_scans` (multi-scan) lend their
+/// patches to the merge; the output is the super-resolution of `points`, in their coordinates.
 /// Returns false when the callback cancelled the run (`report.cancelled` is then set).
-inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
+inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                          const std::vector<Source_scan>& other_scans, Settings s,
                           const std::function<bool(double)>& callback, Super_resolution_report& report,
                           std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals, bool parameters_only = false)
 {
@@ -949,6 +1105,7 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   std::vector<Vec3> pts, nrm;
   const std::size_t dropped = keep_finite_points(points, normals, pts, nrm);
   const std::size_t duplicates = remove_exact_duplicates(pts, nrm);
+  const std::vector<Source_scan> others = clean_scans(other_scans);
   report = Super_resolution_report();
   report.number_of_input_points = points.size();
   report.number_of_dropped_points = dropped;
@@ -961,12 +1118,12 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
   {
     std::optional<std::pair<double, double>> refused;
     {
-      Pipeline pipeline(pts, nrm, s, progress, report);
+      Pipeline pipeline(pts, nrm, s, progress, report, others);
       done = parameters_only ? pipeline.choose_the_parameters() : pipeline.run(out_points, out_normals);
       refused = pipeline.refused_merge();
     }
     if(refused && !progress.cancelled())
-      done = run_without_the_merge(pts, nrm, s, callback, progress, *refused, report, out_points, out_normals);
+      done = run_without_the_merge(pts, nrm, others, s, callback, progress, *refused, report, out_points, out_normals);
   }
   catch(const std::bad_alloc&)
   {
@@ -984,6 +1141,15 @@ inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec
     out_normals.clear();
   }
   return done;
+}
+
+/// super_resolve() on one scan.
+inline bool super_resolve(const std::vector<Vec3>& points, const std::vector<Vec3>& normals, Settings s,
+                          const std::function<bool(double)>& callback, Super_resolution_report& report,
+                          std::vector<Vec3>& out_points, std::vector<Vec3>& out_normals, bool parameters_only = false)
+{
+  return super_resolve(points, normals, std::vector<Source_scan>(), s, callback, report, out_points, out_normals,
+                       parameters_only);
 }
 
 } // namespace internal

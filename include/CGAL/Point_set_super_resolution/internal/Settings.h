@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -32,6 +33,14 @@ namespace Point_set_super_resolution {
 namespace internal {
 
 struct Settings;
+
+/// Another scan of a multi-scan run, not registered with the one super-resolved: its points and normals and
+/// its scan index (the value of the named parameter `scan_index_map`, for the report and the errors).
+struct Source_scan
+{
+  long long scan_index = 0;
+  std::vector<Vec3> points, normals;
+};
 
 /// Sees the pipeline's intermediate results, for diagnostics against a ground truth (the benchmark's
 /// `--diagnose`). Each hook is called once, from one thread, after its stage; the default does nothing.
@@ -211,6 +220,57 @@ void read_oriented_points(const PointRange& points, const NamedParameters& np, s
     const Vector& v = get(normal_map, e);
     pts.emplace_back(CGAL::to_double(p.x()), CGAL::to_double(p.y()), CGAL::to_double(p.z()));
     nrm.emplace_back(CGAL::to_double(v.x()), CGAL::to_double(v.y()), CGAL::to_double(v.z()));
+  }
+}
+
+/// read_oriented_points(), and with the named parameter `scan_index_map` (multi-scan) the points of scan
+/// index 0 only, those of every other index in `others` (one scan per index, in increasing index); without it
+/// `others` is empty. Invalid_input when no point has the index 0.
+template <typename ConcurrencyTag, typename PointRange, typename NamedParameters>
+void read_scans(const PointRange& points, const NamedParameters& np, std::vector<Vec3>& pts, std::vector<Vec3>& nrm,
+                std::vector<Source_scan>& others)
+{
+  read_oriented_points<ConcurrencyTag>(points, np, pts, nrm);
+  others.clear();
+  const auto scan_map = CGAL::parameters::get_parameter(np, internal_np::scan_index_map);
+  if constexpr(!std::is_same<std::remove_cv_t<decltype(scan_map)>, CGAL::internal_np::Param_not_found>::value)
+  {
+    std::map<long long, std::size_t> slot; // scan index -> position in `others`
+    std::vector<long long> index;
+    index.reserve(pts.size());
+    for(const auto& e : points)
+    {
+      const long long k = static_cast<long long>(get(scan_map, e));
+      index.push_back(k);
+      if(k != 0)
+        slot.emplace(k, 0);
+    }
+    std::size_t position = 0;
+    for(auto& s : slot)
+    {
+      s.second = position++;
+      Source_scan scan;
+      scan.scan_index = s.first;
+      others.push_back(scan);
+    }
+    std::size_t kept = 0;
+    for(std::size_t i = 0; i < pts.size(); ++i)
+      if(index[i] == 0)
+      {
+        pts[kept] = pts[i];
+        nrm[kept] = nrm[i];
+        ++kept;
+      }
+      else
+      {
+        Source_scan& scan = others[slot[index[i]]];
+        scan.points.push_back(pts[i]);
+        scan.normals.push_back(nrm[i]);
+      }
+    pts.resize(kept);
+    nrm.resize(kept);
+    if(kept == 0)
+      throw Invalid_input("no point has the scan index 0 (scan_index_map): the scan to super-resolve");
   }
 }
 

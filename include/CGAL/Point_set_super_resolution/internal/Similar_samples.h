@@ -527,31 +527,57 @@ inline Vec3 transported_point(const std::vector<Local_frame>& frames, std::size_
   return frames[m.patch].to_world(Vec3(su, sv, 0.));
 }
 
+/// Where the patches of several scans lie in one patch set: the scan `k` holds the patches [first[k],
+/// first[k + 1]) (the last up to the set's end), centred at the points of `centres[k]`, in that scan's own
+/// coordinates (multi-scan runs: the scans are not registered). Scan 0 is the one super-resolved.
+struct Scan_layout
+{
+  std::vector<std::size_t> first{0};
+  std::vector<const Point_index*> centres{nullptr};
+
+  std::size_t scans() const { return first.size(); }
+  /// the scan of patch `j`
+  std::size_t scan_of(std::size_t j) const
+  {
+    return static_cast<std::size_t>(std::upper_bound(first.begin(), first.end(), j) - first.begin()) - 1;
+  }
+};
+
 /// The candidates of patch `query` that the seeds near it propose (merge_pass()'s propagation): for each
 /// seed within `reach` of the query's centre (`is_seed`, in `index` over the patches' centres), the
 /// `neighbours` patches nearest the point where each of its twins (`twins[seed]`, best first, the first
-/// `per_seed` of them) has the query's centre (transported_point()), sorted and without repeats.
+/// `per_seed` of them) has the query's centre (transported_point()), sorted and without repeats. With
+/// several scans (`layout`), the seeds are those of the query's scan and a twin proposes the patches of its
+/// own scan (`index` is scan 0's).
 inline void propagated_candidates(const std::vector<Local_frame>& frames, const Point_index& index,
                                   const std::vector<std::uint8_t>& is_seed,
                                   const std::vector<std::vector<Oriented_match>>& twins, std::size_t query,
                                   double reach, std::size_t per_seed, unsigned int neighbours,
-                                  std::vector<std::uint32_t>& out)
+                                  std::vector<std::uint32_t>& out, const Scan_layout* layout = nullptr)
 {
   out.clear();
   const Vec3& centre = frames[query].origin;
+  const std::size_t query_scan = layout ? layout->scan_of(query) : 0;
+  const Point_index& near_query = query_scan == 0 ? index : *layout->centres[query_scan];
+  const std::uint32_t query_first = query_scan == 0 ? 0 : static_cast<std::uint32_t>(layout->first[query_scan]);
   std::vector<std::uint32_t> seeds;
-  index.radius_query(centre, reach, seeds);
+  near_query.radius_query(centre, reach, seeds);
   std::vector<std::pair<std::uint32_t, double>> nearest;
-  for(std::uint32_t seed : seeds)
+  for(std::uint32_t local : seeds)
   {
+    const std::uint32_t seed = query_first + local;
     if(!is_seed[seed])
       continue;
     const std::size_t count = std::min(per_seed, twins[seed].size());
     for(std::size_t k = 0; k < count; ++k)
     {
-      index.knn_query(transported_point(frames, seed, twins[seed][k], centre), neighbours, nearest);
+      const Oriented_match& twin = twins[seed][k];
+      const std::size_t scan = layout ? layout->scan_of(twin.patch) : 0;
+      const Point_index& centres = scan == 0 ? index : *layout->centres[scan];
+      const std::uint32_t first = scan == 0 ? 0 : static_cast<std::uint32_t>(layout->first[scan]);
+      centres.knn_query(transported_point(frames, seed, twin, centre), neighbours, nearest);
       for(const auto& x : nearest)
-        out.push_back(x.first);
+        out.push_back(first + x.first);
     }
   }
   std::sort(out.begin(), out.end());
@@ -666,6 +692,9 @@ struct Similar_samples_parameters
   /// replaces the patch's there; in the last pass the patch's bins it does not reach become invalid (0:
   /// every sample, every bin the fit reaches)
   double fit_radius = 0;
+  /// several scans in one patch set (null: one scan): every scan's patches (those of `refit`) are refitted and can
+  /// lend their samples, each scan's seeds are spread over it, and only patches of one scan overlap
+  const Scan_layout* scans = nullptr;
 };
 
 /// What the stage did, for the report.
@@ -681,6 +710,9 @@ struct Similar_samples_summary
   /// whether the first pass's merged fits predicted the own samples no better than the own samples
   /// alone, in total (merge_similar_samples()), and the fields were left as they were
   bool refused = false;
+  /// per scan of Similar_samples_parameters::scans (one entry for one scan), the similar patches whose samples
+  /// the kept merged fields took (the last pass's)
+  std::vector<std::size_t> merged_twins_per_scan;
 };
 
 /// The leave-one-out error of a kernel fit of the own samples alone, `samples[0, own_count)` within
@@ -721,8 +753,10 @@ public:
         n(patches.size()), g(surface.grid), lg(patches.lr_grid), nsr(g.size()), nb(lg.size()),
         half(0.5 * g.side * g.bin_width), overlap(2. * (half + 1.5 * lg.bin_width)),
         stage_start(progress.stage_start()), stage_width(progress.stage_width()),
-        clear_unreached(last_pass && sp.fit_radius > 0), gate(gate)
-  {}
+        clear_unreached(last_pass && sp.fit_radius > 0), gate(gate), layout(sp.scans ? *sp.scans : Scan_layout())
+  {
+    layout.centres[0] = surface.centres;
+  }
 
   Similar_samples_summary run()
   {
@@ -734,6 +768,7 @@ public:
       merged_valid = surface.bin_valid;
     merged.assign(n, 0);
     added.assign(n, 0);
+    merged_from.assign(n, std::vector<std::uint32_t>());
     own_errors.assign(n, 0.);
     merged_errors.assign(n, 0.);
     ws.resize(threads);
@@ -773,6 +808,7 @@ private:
     Height_field_workspace hw;
     std::vector<double> difference;
     std::vector<std::size_t> order;
+    std::vector<std::uint32_t> lenders; ///< the similar patches whose samples were added
   };
 
   /// patch i's fine field, as a function of (u, v)
@@ -835,12 +871,18 @@ private:
       refitted[i] = inv_ok[i] && (!sp.refit || (*sp.refit)[i]);
     is_seed = refitted;
     if(sp.seed_spacing > 0)
-    {
-      std::vector<Vec3> origins(n);
-      for(std::size_t i = 0; i < n; ++i)
-        origins[i] = patches.frames[i].origin;
-      is_seed = spread_patches(origins, *surface.centres, refitted, sp.seed_spacing * lg.bin_width);
-    }
+      for(std::size_t k = 0; k < layout.scans(); ++k)
+      {
+        // over each scan, in its coordinates
+        const std::size_t first = layout.first[k], last = k + 1 < layout.scans() ? layout.first[k + 1] : n;
+        std::vector<Vec3> origins(last - first);
+        for(std::size_t i = first; i < last; ++i)
+          origins[i - first] = patches.frames[i].origin;
+        const std::vector<std::uint8_t> refitted_here(refitted.begin() + first, refitted.begin() + last);
+        const std::vector<std::uint8_t> seeds =
+            spread_patches(origins, *layout.centres[k], refitted_here, sp.seed_spacing * lg.bin_width);
+        std::copy(seeds.begin(), seeds.end(), is_seed.begin() + first);
+      }
     seed_twins.assign(n, std::vector<Oriented_match>());
     compared.assign(n, 0);
   }
@@ -851,6 +893,14 @@ private:
     find_candidates(i, w);
     rank_candidates(i, w, w.difference, w.order);
     fit_merged_samples(i, w, w.difference, w.order);
+  }
+
+  /// whether patches i and j share samples: of one scan (the coordinates are each scan's own), centred closer
+  /// than `overlap`
+  bool overlaps(std::size_t i, std::size_t j) const
+  {
+    return (layout.scans() == 1 || layout.scan_of(i) == layout.scan_of(j)) &&
+           (patches.frames[j].origin - patches.frames[i].origin).norm() < overlap;
   }
 
   /// Patch i's candidates, compared in every orientation at the low resolution (into `w.found`): a seed's
@@ -878,22 +928,22 @@ private:
     };
     if(is_seed[i])
     {
-      surface.centres->radius_query(origin, overlap, w.near);
+      layout.centres[layout.scan_of(i)]->radius_query(origin, overlap, w.near);
       Entry q{inv[i].data(), static_cast<std::uint32_t>(i)};
       Knn search(*tree, q, static_cast<unsigned int>(std::min(entries.size(), sp.candidates + w.near.size() + 1)));
       for(auto it = search.begin(); it != search.end() && compared[i] < sp.candidates; ++it)
       {
         const std::uint32_t j = it->first.patch;
-        if(j != i && (patches.frames[j].origin - origin).norm() >= overlap)
+        if(j != i && !overlaps(i, j))
           compare(j);
       }
     }
     else
     {
       propagated_candidates(patches.frames, *surface.centres, is_seed, seed_twins, i, proposing_reach(), sp.seed_twins,
-                            sp.neighbours, w.near);
+                            sp.neighbours, w.near, &layout);
       for(std::uint32_t j : w.near)
-        if(j != i && inv_ok[j] && (patches.frames[j].origin - origin).norm() >= overlap)
+        if(j != i && inv_ok[j] && !overlaps(i, j))
           compare(j);
     }
   }
@@ -965,6 +1015,7 @@ private:
   {
     const double reach = half + kp.length;
     std::size_t used = 0;
+    w.lenders.clear();
     for(std::size_t k = 0; k < order.size() && used < sp.merged; ++k)
     {
       if(!std::isfinite(difference[order[k]]))
@@ -974,6 +1025,7 @@ private:
       if(!std::isfinite(d))
         continue;
       ++used;
+      w.lenders.push_back(m.patch);
       // A similar patch is only as good as its registration: on a bumpy sphere at 0.01% noise the lifted
       // samples of the two merged are 2 (first decile) to 15 (last) times as far from the truth as the
       // query's own, and their difference after registration ranks them (doc/results.md, session 20;
@@ -1054,7 +1106,10 @@ private:
       merged_errors[i] = check.error;
     }
     if(measured && check.error < own_error)
+    {
       keep_merged_field(i, w.field, w.samples.size() - own_kept);
+      merged_from[i] = w.lenders;
+    }
   }
 
   /// The merged field `field` of patch `i` kept where the patch's own field is valid (`added` similar
@@ -1102,13 +1157,19 @@ private:
     if(clear_unreached)
       surface.bin_valid.swap(merged_valid);
     double total = 0;
-    for(std::size_t i = 0; i < n; ++i)
+    const std::size_t own_last = layout.scans() > 1 ? layout.first[1] : n; // scan 0's patches
+    for(std::size_t i = 0; i < own_last; ++i)
       if(merged[i])
       {
         ++summary.patches_merged;
         total += double(added[i]);
       }
     summary.mean_similar_samples = summary.patches_merged ? total / double(summary.patches_merged) : 0.;
+    summary.merged_twins_per_scan.assign(layout.scans(), 0);
+    for(std::size_t i = 0; i < own_last; ++i)
+      if(merged[i])
+        for(std::uint32_t j : merged_from[i])
+          ++summary.merged_twins_per_scan[layout.scan_of(j)];
   }
 
   const Patch_set& patches;
@@ -1126,7 +1187,9 @@ private:
   const double overlap; ///< patches closer than this overlap the query's and share its samples
   const double stage_start, stage_width;
   const bool clear_unreached;
-  const bool gate; ///< whether the pass is refused where the merged fits predict the own samples worse (finish())
+  const bool gate;    ///< whether the pass is refused where the merged fits predict the own samples worse (finish())
+  Scan_layout layout; ///< the scans of the patch set (one when Similar_samples_parameters::scans is null)
+  std::vector<std::vector<std::uint32_t>> merged_from; ///< per patch, the similar patches its kept merged field took
   Similar_samples_summary summary;
   std::vector<float> coarse; ///< the fields at the low-resolution centres
   std::vector<std::uint8_t> coarse_valid;
