@@ -6,7 +6,7 @@
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
 //                              [--noise PERCENT] [--by-distance] [--unmerged-row] [--methods LIST]
-//                              [--no-merge]
+//                              [--no-merge] [--multi-scan]
 //
 // NAME is a generator of psr::shape_names(), mesh:FILE (any triangle mesh, see psr::make_mesh_shape) or
 // smooth-mesh:FILE (the texture on the mesh's Loop subdivision surface rather than on its facets);
@@ -20,7 +20,10 @@
 // EAR's output) is a row only --methods asks for.
 // --no-merge sets merge_similar_samples(false) in every QSR run (the fast run; the --diagnose budget of
 // the fine fields without the merge).
-// Without a table option it prints all of them.
+// --multi-scan: the target and 1, 3 and 7 other partial scans of --shape (psr::make_multi_scan(): each seen from its
+// own direction, in its own pose, subsampling and noise; --points over the whole surface), the target super-resolved
+// with them to 4 times its size; accuracy, and coverage of the part the target sees. Not in the default run.
+// Without a table option it prints all of them but --multi-scan.
 
 #include "psr/baselines.h"
 #include "psr/evaluation.h"
@@ -569,6 +572,55 @@ private:
   double m_radius = 0;
 };
 
+void multi_scan_table(const Config& cfg)
+{
+  auto probe = psr::make_shape(cfg.shape, 0.1, 0.);
+  const double spacing = std::sqrt(probe->area() / double(cfg.points));
+  auto shape =
+      psr::make_shape(cfg.shape, cfg.period_in_spacings * spacing, cfg.shape == "smooth-torus" ? 0. : spacing / 3.);
+  const psr::Oriented_points truth = shape->sample(10 * cfg.points, cfg.seed);
+  psr::Multi_scan_options mo;
+  mo.scans = 8;
+  mo.noise_fraction = cfg.noise;
+  mo.seed = cfg.seed + 4;
+  mo.smoothing_radius = 2. * cfg.period_in_spacings * spacing;
+  const psr::Multi_scan data = psr::make_multi_scan(truth, shape->diagonal(), mo);
+  std::printf("\n## Multi-scan: %s, %zu points over the surface, period %.1f spacings, noise %.3g%%; the target "
+              "(%zu points) and other partial scans in their own poses, output %zu\n\n",
+              cfg.shape.c_str(), cfg.points, cfg.period_in_spacings, 100 * cfg.noise, data.scans[0].size(),
+              4 * data.scans[0].size());
+  std::printf("| scans | accuracy | accuracy / diag | coverage | points | similar patches merged per merged patch | "
+              "merged from each scan | seconds | peak MB (estimate) |\n|---|---|---|---|---|---|---|---|---|\n");
+  for(std::size_t count : {std::size_t(1), std::size_t(2), std::size_t(4), std::size_t(8)})
+  {
+    const std::vector<psr::Oriented_points> scans(data.scans.begin(), data.scans.begin() + count);
+    psr::Qsr_options o = cfg.qsr;
+    o.threads = cfg.threads;
+    o.output_count = 4 * data.scans[0].size();
+    psr::Report report;
+    const psr::Peak_memory memory;
+    const auto t0 = std::chrono::steady_clock::now();
+    const psr::Oriented_points out = psr::super_resolve_scans(scans, o, &report);
+    const double seconds = seconds_since(t0);
+    const double peak = memory.available() ? memory.peak_bytes() / 1e6 : -1;
+    const psr::Metrics m = psr::measure(out, data.target_truth, [&](const psr::Vec3& q) { return shape->distance(q); });
+    std::size_t twins = 0;
+    std::string each;
+    for(const auto& scan : report.scans)
+    {
+      twins += scan.number_of_merged_similar_patches;
+      each += (each.empty() ? "" : " ") + std::to_string(scan.number_of_merged_similar_patches);
+    }
+    std::printf("| %zu | %.3g | %.3g%% | %.3g | %zu | %.2f | %s | %.1f | %.0f (%.0f) |\n", count, m.accuracy,
+                100 * m.accuracy / shape->diagonal(), m.coverage, m.size,
+                report.number_of_patches_with_merged_samples
+                    ? double(twins) / double(report.number_of_patches_with_merged_samples)
+                    : 0.,
+                each.c_str(), seconds, peak, report.estimated_memory_bytes / 1e6);
+    std::fflush(stdout);
+  }
+}
+
 void diagnose(const Config& cfg)
 {
   for(double noise : {0.0001, 0.001})
@@ -611,7 +663,7 @@ void diagnose(const Config& cfg)
 int main(int argc, char** argv)
 {
   Config cfg;
-  bool t1 = false, t2 = false, ts = false, ta = false, td = false;
+  bool t1 = false, t2 = false, ts = false, ta = false, td = false, tm = false;
   for(int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -648,6 +700,8 @@ int main(int argc, char** argv)
       ta = true;
     else if(a == "--diagnose")
       td = true;
+    else if(a == "--multi-scan")
+      tm = true;
     else if(a == "--shape")
     {
       cfg.shape = value();
@@ -693,7 +747,7 @@ int main(int argc, char** argv)
     }
   if(cfg.quick)
     cfg.points = std::min<std::size_t>(cfg.points, 4000);
-  if(!t1 && !t2 && !ts && !ta && !td)
+  if(!t1 && !t2 && !ts && !ta && !td && !tm)
     t1 = t2 = ts = ta = true;
   try
   {
@@ -707,6 +761,8 @@ int main(int argc, char** argv)
       table2(cfg);
     if(ts)
       shapes_table(cfg);
+    if(tm)
+      multi_scan_table(cfg);
   }
   catch(const std::exception& e)
   {
