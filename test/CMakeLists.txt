@@ -15,7 +15,8 @@ gtest_discover_tests(test_end_to_end DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${P
 
 add_test(NAME tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool_test.sh $<TARGET_FILE:super_resolve>
                                 $<TARGET_FILE:generate_shape>)
-set_tests_properties(tool PROPERTIES TIMEOUT 300)
+# about 150 s alone, 250 s beside the other tests (ctest -j 2), with the multi-scan runs
+set_tests_properties(tool PROPERTIES TIMEOUT 600)
 
 add_test(NAME example COMMAND bash -c "$<TARGET_FILE:generate_shape> bumpy-sphere example_in.xyz --points 3000 && $<TARGET_FILE:super_resolve_example> example_in.xyz example_out.xyz && test -s example_out.xyz")
 

@@ -200,6 +200,11 @@ check "60 random option sets end with the tool's own exit codes" "[ $bad -eq 0 ]
 awk '{ print $3 + 5, $1, $2 - 3 }' "$dir/scan1.xyz" > "$dir/scan1_moved.xyz" # turned, moved, without normals
 out=$("$tool" "$dir/scan0.xyz" "$dir/scan1_moved.xyz" -o "$dir/multi.xyz" 2>&1); rc=$?
 check "multi-scan: the first file super-resolved with the other's similar patches, counted by file" "[ $rc -eq 0 ] && [ -s '$dir/multi.xyz' ] && echo \"\$out\" | grep -q 'scan1_moved.xyz [1-9][0-9]* (of'"
+# a scan 100 times larger: no patch of the target's radius fits it, so it lends nothing (a warning, not an error)
+"$gen" smooth-torus "$dir/torus.xyz" --points 1500 > /dev/null
+awk '{ print 100 * $1, 100 * $2, 100 * $3, $4, $5, $6 }' "$dir/torus.xyz" > "$dir/torus_large.xyz"
+out=$("$tool" "$dir/scan0.xyz" "$dir/torus_large.xyz" -o "$dir/multi_none.xyz" 2>&1); rc=$?
+check "multi-scan: a scan that lends no similar patch is a warning naming it" "[ $rc -eq 0 ] && [ -s '$dir/multi_none.xyz' ] && echo \"\$out\" | grep -q 'warning: .*torus_large.xyz lent no similar patch'"
 : > "$dir/empty.xyz"
 err=$("$tool" "$dir/scan0.xyz" "$dir/empty.xyz" -o "$dir/multi_bad.xyz" 2>&1); rc=$?
 check "multi-scan: an empty other scan is an error naming it, and no output" "[ $rc -eq 1 ] && echo \"\$err\" | grep -q 'empty.xyz' && [ ! -e '$dir/multi_bad.xyz' ]"
