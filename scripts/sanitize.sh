@@ -24,7 +24,9 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # sinusoids of 12,000 and 6,000 points), whose code SimilaritySearch.RangeQueryAgreesWith* and
 # PatchSynthesis.KernelHeights* run here on smaller inputs; and estimate_super_resolution_parameters()'s
 # round trip (two default runs, with the merge since session 35, and an estimate: 434 s under the
-# sanitizers); and the two interface tests that run a default run only to watch its progress and its
+# sanitizers); and the multi-scan runs (MultiScan.*, end to end; OtherScansLendTheirPatches..., 680 s under
+# the sanitizers in session 48, passed), whose code BadOtherScansAreRefusedWithTheirIndex and
+# PropagationAcrossScans... run here; and the two interface tests that run a default run only to watch its progress and its
 # input (ProgressIsMonotoneAndReachesOne, InputIsNotModified: 130 s each under the sanitizers in session
 # 36's CI), whose default run, the merge included, ReportAndOrientedOutput, FlatPlaneIsProcessed,
 # DuplicatedPointsAreProcessed and FarOutliersAreProcessed run here four times; the kernel choice's two
@@ -38,4 +40,4 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # sanitizers in session 41's CI), whose code MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes runs here
 # through the whole pipeline; and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|LookAlikesAreRefusedAndTheMergeDoesNotHurt|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|MultiScan|OtherScansLendTheirPatches|LookAlikesAreRefusedAndTheMergeDoesNotHurt|test_evaluation_NOT_BUILT"
