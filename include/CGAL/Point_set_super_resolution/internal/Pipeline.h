@@ -773,7 +773,6 @@ private:
     Similar_samples_parameters merge_parameters;
     merge_parameters.refit = &refit;
     merge_parameters.fit_radius = merge_fit_spacings * spacing;
-    layout.centres[0] = &index;
     if(layout.scans() > 1)
       merge_parameters.scans = &layout;
     const Similar_samples_summary summary =
