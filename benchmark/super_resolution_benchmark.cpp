@@ -6,7 +6,7 @@
 //   super_resolution_benchmark [--quick] [--table1] [--table2] [--shapes] [--ablation] [--diagnose]
 //                              [--shape NAME] [--mesh FILE] [--points N] [--seed S] [--threads T] [--period P]
 //                              [--noise PERCENT] [--by-distance] [--unmerged-row] [--methods LIST]
-//                              [--no-merge] [--multi-scan]
+//                              [--no-merge] [--multi-scan] [--partial FACING]
 //
 // NAME is a generator of psr::shape_names(), mesh:FILE (any triangle mesh, see psr::make_mesh_shape) or
 // smooth-mesh:FILE (the texture on the mesh's Loop subdivision surface rather than on its facets);
@@ -23,6 +23,9 @@
 // --multi-scan: the target and 1, 3 and 7 other partial scans of --shape (psr::make_multi_scan(): each seen from its
 // own direction, in its own pose, subsampling and noise; --points over the whole surface), the target super-resolved
 // with them to 4 times its size; accuracy, and coverage of the part the target sees. Not in the default run.
+// --partial FACING: the --shapes table's input is one partial scan of each shape, the target of --multi-scan
+// (its points whose normal, averaged under the texture, faces the viewer by a cosine over FACING; 0.3 there;
+// --points over the whole surface), against the part it sees: a scan with a border.
 // Without a table option it prints all of them but --multi-scan.
 
 #include "psr/baselines.h"
@@ -64,6 +67,9 @@ struct Config
   std::vector<std::string> meshes;  ///< added to the table of every shape
   std::vector<std::string> methods; ///< the --shapes and --ablation tables' methods, if given
   psr::Qsr_options qsr;             ///< base options of every QSR run (grid sides, radii)
+  /// --partial: the --shapes table's input is one partial scan (make_multi_scan()'s target, the points
+  /// whose normal faces the viewer by more than this cosine); -2: the whole shape
+  double partial_facing = -2;
 };
 
 struct Case
@@ -76,7 +82,7 @@ struct Case
 /// A shape whose texture period is `period_in_spacings` input spacings and whose amplitude is a third
 /// of a spacing, sampled and degraded by the protocol.
 Case make_case(const std::string& name, std::size_t input_points, double period_in_spacings, double noise,
-               std::uint64_t seed)
+               std::uint64_t seed, double partial_facing = -2)
 {
   Case c;
   // the spacing of input_points on the shape's area
@@ -86,6 +92,21 @@ Case make_case(const std::string& name, std::size_t input_points, double period_
   c.spacing = spacing;
   c.diagonal = c.shape->diagonal();
   c.truth = c.shape->sample(10 * input_points, seed);
+  if(partial_facing > -2)
+  {
+    // one partial scan of the shape: the points of the truth that face its viewer, degraded alike; the
+    // coverage against the part it sees
+    psr::Multi_scan_options mo;
+    mo.scans = 1;
+    mo.noise_fraction = noise;
+    mo.facing = partial_facing;
+    mo.seed = seed + 4;
+    mo.smoothing_radius = 2. * period_in_spacings * spacing;
+    psr::Multi_scan data = psr::make_multi_scan(c.truth, c.diagonal, mo);
+    c.input = std::move(data.scans[0]);
+    c.truth = std::move(data.target_truth);
+    return c;
+  }
   psr::Degradation d;
   d.keep_fraction = 0.1;
   d.noise_fraction = noise;
@@ -377,8 +398,11 @@ void shapes_table(const Config& cfg)
     names.push_back("mesh:" + m);
   for(const std::string& name : names)
   {
-    Case c = make_case(name, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed);
-    std::printf("\n### %s (diagonal %.3g)\n\n", name.c_str(), c.diagonal);
+    Case c = make_case(name, cfg.points, cfg.period_in_spacings, cfg.noise, cfg.seed, cfg.partial_facing);
+    std::printf("\n### %s (diagonal %.3g)", name.c_str(), c.diagonal);
+    if(cfg.partial_facing > -2)
+      std::printf(", one partial scan of %zu points (facing over %.2f)", c.input.size(), cfg.partial_facing);
+    std::printf("\n\n");
     std::vector<std::string> methods{"QSR", "QSR (patch alone)", "APSS", "RIMLS", "EAR", "local fit"};
     if(cfg.unmerged_row)
       methods.insert(methods.begin() + 1, "QSR (no merge)");
@@ -729,6 +753,8 @@ int main(int argc, char** argv)
       cfg.period_in_spacings = std::stod(value());
     else if(a == "--noise")
       cfg.noise = std::stod(value()) / 100.;
+    else if(a == "--partial")
+      cfg.partial_facing = std::stod(value());
     else
     {
       std::cerr << "super_resolution_benchmark: unknown option '" << a << "'\n";
