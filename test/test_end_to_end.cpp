@@ -289,6 +289,23 @@ TEST(EndToEnd, TexturedCubeIsHalfAsFarFromTheSurfaceAsTheBestClassicalMethod)
   EXPECT_LT(o.qsr.coverage, o.ear.coverage);
 }
 
+// The crease treatment costs nothing where there is no crease: on the sinusoid cylinder (4,000 points, 4
+// spacings per period, 0.01% noise) the crease test with one bound (0.7 spacings off the frame, a kink's ratio of
+// 2.5) took a fifth of the merge's 6-spacing patches, which a kink explains 2.6 to 4.5 times better (and more)
+// than a smooth bend, and the cylinder was twice less accurate than without the treatment in this sampling
+// (0.000237 against 0.00012; 1.5 times in the benchmark's); with the two bounds (crease_min_offset,
+// crease_near_offset) 0.000121, with a near ratio of 5 rather than 7 0.000126 (doc/results.md, session 49).
+TEST(EndToEnd, TheRidgesOfATexturedCylinderAreNoCreases)
+{
+  const Outcome o = evaluate("sinusoid-cylinder", 4000, 4., {}, 0.0001);
+  psr::Qsr_options no_creases;
+  no_creases.evaluation.crease_kernel = false;
+  const Outcome without = evaluate("sinusoid-cylinder", 4000, 4., no_creases, 0.0001);
+  std::printf("sinusoid cylinder: accuracy %.4g, without the creases' fields %.4g\n", o.qsr.accuracy,
+              without.qsr.accuracy);
+  EXPECT_LT(o.qsr.accuracy, 1.03 * without.qsr.accuracy);
+}
+
 // Stage 6's Lloyd steps (relax_samples()): the eliminated candidates are a Poisson-disk set, not an even
 // one, and on the egg-crate cube's faces they covered the surface 5% worse than EAR; moved to the centroids
 // of their Voronoi cells and projected again they cover it better at the same accuracy (doc/results.md,

@@ -656,14 +656,21 @@ inline bool is_height_field_of_frame(const std::vector<Weighted_sample>& samples
 
 /// A crease's test (has_crease()): an own sample more than `crease_min_offset` input spacings off the
 /// patch's frame, and a kink across the patch that explains `crease_min_ratio` times the residual a smooth
-/// bend leaves (crease_ratio()). Where it holds the fine field's kernel is `crease_kernel_factor` times as
+/// bend leaves (crease_ratio()); or, nearer the frame, more than `crease_near_offset` spacings off it and
+/// `crease_near_ratio` times. Where it holds the fine field's kernel is `crease_kernel_factor` times as
 /// long. On the 8-vertex egg-crate cube (4,000 points, 3 spacings per period, 0.01% noise) every patch's field
 /// was 2.4 times less accurate within a spacing of an edge than on a face, and a kernel shortened everywhere
 /// to 0.8 of the one chosen took the cube from 0.59 to 0.50 of RIMLS's error but cost the bumpy sphere 28%; the
 /// offset alone also takes the bends of rounded edges (a rounded box 36% worse), the kink's ratio alone some
-/// texture patches of the knurled torus (doc/results.md, session 46).
-constexpr double crease_min_offset = 0.7;
+/// texture patches of the knurled torus (doc/results.md, session 46). With one bound of 0.7 spacings and 2.5
+/// a fifth of the sinusoid cylinder's 6-spacing patches (ratios 2.6 to 4.5 and more, offsets 0.71 to 0.8)
+/// took the crease's heights, and it was 1.3 to 2 times less accurate at 0.01% noise; the two bounds leave
+/// it as without the treatment and cost the egg-crate cube 2 to 5% (0.42 -> 0.435 of RIMLS at 3 spacings per
+/// period; doc/results.md, session 49).
+constexpr double crease_min_offset = 0.85;
 constexpr double crease_min_ratio = 2.5;
+constexpr double crease_near_offset = 0.7;
+constexpr double crease_near_ratio = 7.;
 constexpr double crease_kernel_factor = 0.7;
 
 /// The heights of a patch across a crease: `b0 + b1 u' + b2 v' + b3 t^2 + b4 |t|`, with `(u', v') = (u, v) /
@@ -774,13 +781,20 @@ template <class Iterator> double crease_ratio(Iterator first, Iterator last, dou
 }
 
 /// Whether the own samples of a patch of radius `radius` cross a crease (see crease_min_offset): one of them
-/// lies more than crease_min_offset spacings off the frame and crease_ratio() exceeds crease_min_ratio.
-/// The heights of the crease go to `mean` if given (crease_fit()).
+/// lies more than crease_min_offset spacings off the frame and crease_ratio() exceeds crease_min_ratio, or
+/// more than crease_near_offset and crease_near_ratio. The heights of the crease go to `mean` if given
+/// (crease_fit()).
 template <class Iterator>
 bool has_crease(Iterator first, Iterator last, double radius, double spacing, Crease_mean* mean = nullptr)
 {
-  return !is_height_field_of_frame(first, last, radius, spacing, crease_min_offset) &&
-         crease_fit(first, last, radius, mean, crease_min_ratio) > crease_min_ratio;
+  double ratio_needed = crease_min_ratio;
+  if(is_height_field_of_frame(first, last, radius, spacing, crease_min_offset))
+  {
+    if(is_height_field_of_frame(first, last, radius, spacing, crease_near_offset))
+      return false;
+    ratio_needed = crease_near_ratio;
+  }
+  return crease_fit(first, last, radius, mean, ratio_needed) > ratio_needed;
 }
 
 /// Where `kp.creases` and the own samples `[first, last)` of a patch cross a crease (has_crease()), the
