@@ -2228,6 +2228,20 @@ TEST(SimilarSamples, MergedSamplesBeatThePatchAloneOnSparseBumps)
   EXPECT_LT(e.merged, 0.8 * e.alone);
 }
 
+// The test the notes had disabled since session 7 (PatchSynthesis.DISABLED_SimilarPatchesBeatThePatchAlone-
+// OnASparseSinusoid: the similar patches' fields averaged in were worse than the patch alone), on merged
+// samples: a sinusoid sampled at 6 points per period under a noise of a fifth of its amplitude, where
+// the patch alone is not exact (without noise its kernel field is, and the merge is refused:
+// MergedSamplesKeepAnExactSinusoid). Merged over alone (doc/results.md, session 49): 0.73 at this noise,
+// 0.83 at a tenth of the amplitude, 0.90 at a twentieth, and 1.15 at a fortieth, where 33 of the 45
+// patches still take their twins (their leave-one-out says the twins help).
+TEST(SimilarSamples, MergedSamplesBeatThePatchAloneOnASparseNoisySinusoid)
+{
+  const auto s = sinusoid_scan(2500, 0.25, 0.02, 5, 0.004, 11);
+  const Merge_errors e = merge_errors(*s);
+  EXPECT_LT(e.merged, 0.8 * e.alone);
+}
+
 // The merge's gate on a detail with no copy: a lattice of bumps that turns with x (a radian across the
 // scan), as the mesh texture turns with its surface (doc/results.md, session 41): twins are look-alikes,
 // turned by a few degrees. The first pass's merged fits predict the own samples worse in total (2.1
