@@ -28,8 +28,7 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # the sanitizers in session 48, passed), whose code BadOtherScansAreRefusedWithTheirIndex and
 # PropagationAcrossScans... run here; and the two interface tests that run a default run only to watch its progress and its
 # input (ProgressIsMonotoneAndReachesOne, InputIsNotModified: 130 s each under the sanitizers in session
-# 36's CI), whose default run, the merge included, ReportAndOrientedOutput, FlatPlaneIsProcessed,
-# DuplicatedPointsAreProcessed and FarOutliersAreProcessed run here four times; the kernel choice's two
+# 36's CI), whose default run, the merge included, ReportAndOrientedOutput runs here; the kernel choice's two
 # comparisons on sinusoid scans (ChosenKernelIsLongerThanTheOldGridsEnd..., 324 s under the sanitizers,
 # SimilarPatchesNeverMakeTheKernelFieldWorse, 72 s, in session 38's CI), whose choose_kernel() and
 # kernel_field() KernelHeightsBeatTheLocalPlane... runs here; and two interface tests whose runs are long
@@ -38,6 +37,12 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktra
 # MergeIsOffWhereTheScanHasNoDetail, three runs, whose probe every default run here makes); and the
 # merge's refusal at the stage level (LookAlikesAreRefusedAndTheMergeDoesNotHurt, 142 s under the
 # sanitizers in session 41's CI), whose code MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes runs here
-# through the whole pipeline; and test_evaluation, not built here
+# through the whole pipeline; and the three robustness runs on a flat plane, duplicated points and far outliers
+# (FlatPlaneIsProcessed, DuplicatedPointsAreProcessed, FarOutliersAreProcessed: default runs whose inputs
+# plane.xyz, duplicates.xyz and outliers.xyz of the fuzz corpus give fuzz_pipeline, which scripts/fuzz.sh runs
+# under the same sanitizers) and the merge's refusal on look-alikes through the pipeline
+# (MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes, 28 s in the normal build: the merge's code runs in
+# ReportAndOrientedOutput here), left out in session 49 for CI's 45 minutes (the whole CI took 3,410 s at
+# session 48's stop); and test_evaluation, not built here
 ctest --output-on-failure -j 2 --timeout 900 \
-  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|MultiScan|OtherScansLendTheirPatches|LookAlikesAreRefusedAndTheMergeDoesNotHurt|test_evaluation_NOT_BUILT"
+  -E "SimilarPatchesLieWholePeriodsApart|SuperResolvedHeightsBeatTheLowResolutionOnes|TexturedTorus|EndToEnd|DefaultRun|SimilarSamples.Merged|SimilarSamples.SimilarPatchesWeigh|SimilarSamples.TwinsPropagated|MergedSimilarSamples|PeakMemory|^tool$|example|benchmark|table2|IdenticalForOneAndTwoThreadsAndSequential|EstimatedParametersGivenBackGiveTheSameOutput|SameResultFarFromTheOriginAndAtAnyScale|FramesAreL1UnderHeavyNoiseOnly|ProgressIsMonotoneAndReachesOne|InputIsNotModified|ChosenKernelIsLongerThanTheOldGridsEnd|SimilarPatchesNeverMakeTheKernelFieldWorse|ParametersInAnyOrderAndPointSet3Maps|MergeIsOffWhereTheScanHasNoDetail|MultiScan|OtherScansLendTheirPatches|LookAlikesAreRefusedAndTheMergeDoesNotHurt|FlatPlaneIsProcessed|DuplicatedPointsAreProcessed|FarOutliersAreProcessed|MergeIsRefusedWhereTheSimilarPatchesAreLookAlikes|test_evaluation_NOT_BUILT"
