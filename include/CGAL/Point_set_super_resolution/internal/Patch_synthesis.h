@@ -787,13 +787,13 @@ template <class Iterator> double crease_ratio(Iterator first, Iterator last, dou
 template <class Iterator>
 bool has_crease(Iterator first, Iterator last, double radius, double spacing, Crease_mean* mean = nullptr)
 {
-  double ratio_needed = crease_min_ratio;
-  if(is_height_field_of_frame(first, last, radius, spacing, crease_min_offset))
-  {
-    if(is_height_field_of_frame(first, last, radius, spacing, crease_near_offset))
-      return false;
-    ratio_needed = crease_near_ratio;
-  }
+  double offset = 0; // the largest, in spacings, of the own samples within the radius
+  for(Iterator it = first; it != last; ++it)
+    if(it->u * it->u + it->v * it->v <= radius * radius)
+      offset = std::max(offset, std::abs(double(it->h)) / spacing);
+  if(!(offset > crease_near_offset))
+    return false;
+  const double ratio_needed = offset > crease_min_offset ? crease_min_ratio : crease_near_ratio;
   return crease_fit(first, last, radius, mean, ratio_needed) > ratio_needed;
 }
 
